@@ -17,7 +17,7 @@ import logging
 from _timing import best_time
 
 import thrombosim
-from thrombosim.parameters import case_from_dict
+from thrombosim.case.casefile import case_from_dict
 
 
 def main() -> None:

@@ -19,7 +19,7 @@ from _timing import best_time
 from scipy.integrate import solve_ivp
 
 import thrombosim
-from thrombosim.chain import _chain_matrix, build_chain
+from thrombosim.model.chain import _chain_matrix, build_chain
 
 
 def main() -> None:

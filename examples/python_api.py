@@ -6,7 +6,7 @@ Run: python examples/python_api.py [output folder]
 import sys
 
 import thrombosim
-from thrombosim.io import write_results
+from thrombosim.output.files import write_results
 
 case = thrombosim.load_case("mca-pump-068", {"suction.pressure": "-60 kPa", "clot.slices": 30})
 result = thrombosim.simulate(case)

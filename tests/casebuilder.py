@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import copy
 
-from thrombosim.parameters import apply_overrides, case_from_dict
+from thrombosim.case.casefile import apply_overrides, case_from_dict
 
 # A linear clot clamped at its distal face (bonded, contact length 0), constant load.
 BASE = {

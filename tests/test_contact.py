@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from thrombosim.contact import press_fit_pressure, resistive_force
+from thrombosim.model.contact import press_fit_pressure, resistive_force
 
 
 def test_lame_press_fit_against_hand_computation():

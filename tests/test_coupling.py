@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import thrombosim
-from thrombosim.loads import circuit_of
+from thrombosim.model.loads import circuit_of
 from thrombosim.suction import simulate_circuit
 
 

@@ -2,8 +2,8 @@ import pytest
 from casebuilder import make_case
 
 from thrombosim import load_case, preset_names, with_overrides
+from thrombosim.case.casefile import case_reference, parse_override
 from thrombosim.errors import ParameterError
-from thrombosim.parameters import case_reference, parse_override
 
 
 @pytest.mark.parametrize("overrides, field", [

@@ -7,7 +7,7 @@ import pytest
 from casebuilder import make_case
 
 from thrombosim import load_case, simulate
-from thrombosim.risk import assess_fragmentation
+from thrombosim.model.risk import assess_fragmentation
 
 
 def test_fragmentation_at_the_stress_limit():

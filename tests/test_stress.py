@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from thrombosim.stress import (
+from thrombosim.model.stress import (
     mohr_circle,
     reduced_area,
     slice_stresses,

@@ -7,9 +7,9 @@
 True
 """
 
-from .errors import ExternalToolError, ParameterError, SolverError, StabilityError
-from .parameters import Case, load_case, preset_names, with_overrides
-from .simulation import SimulationResult, simulate
+from thrombosim.case.casefile import Case, load_case, preset_names, with_overrides
+from thrombosim.errors import ExternalToolError, ParameterError, SolverError, StabilityError
+from thrombosim.simulation import SimulationResult, simulate
 
 __version__ = "0.1.0"
 

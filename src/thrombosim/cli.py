@@ -14,9 +14,9 @@ import logging
 import sys
 from collections.abc import Callable, Sequence
 
-from . import __version__
-from .errors import ExternalToolError, ParameterError, SolverError, StabilityError
-from .parameters import parse_override
+from thrombosim import __version__
+from thrombosim.case.casefile import parse_override
+from thrombosim.errors import ExternalToolError, ParameterError, SolverError, StabilityError
 
 # modules whose ``add_parsers(subparsers)`` add commands; optional ones that cannot be
 # imported (a missing extra) are skipped
@@ -33,7 +33,7 @@ def _add_case_arguments(p: argparse.ArgumentParser) -> None:
 
 def load_case_from_args(args: argparse.Namespace):
     """The case named by ``case`` / ``--preset`` with the ``--set`` overrides."""
-    from .parameters import load_case
+    from thrombosim.case.casefile import load_case
 
     if bool(args.case) == bool(args.preset):
         raise ParameterError("case", args.case or args.preset,
@@ -42,7 +42,7 @@ def load_case_from_args(args: argparse.Namespace):
 
 
 def cmd_presets(args: argparse.Namespace) -> int:
-    from .parameters import preset_names, preset_summary
+    from thrombosim.case.casefile import preset_names, preset_summary
 
     names = preset_names()
     width = max(len(n) for n in names)
@@ -52,7 +52,7 @@ def cmd_presets(args: argparse.Namespace) -> int:
 
 
 def cmd_show(args: argparse.Namespace) -> int:
-    from .chain import derived_quantities
+    from thrombosim.model.chain import derived_quantities
 
     case = load_case_from_args(args)
     if args.json:
@@ -86,8 +86,8 @@ def _progress_bar() -> tuple[Callable[[float], None], Callable[[], None]]:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .io import write_results
-    from .simulation import simulate
+    from thrombosim.output.files import write_results
+    from thrombosim.simulation import simulate
 
     case = load_case_from_args(args)
     update, close = _progress_bar()
@@ -124,7 +124,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_fig13(args: argparse.Namespace) -> int:
-    from .sweep import HELIX_ORDER, figure13, write_figure13
+    from thrombosim.sweep import HELIX_ORDER, figure13, write_figure13
 
     overrides = dict(parse_override(o) for o in args.overrides)
     update, close = _progress_bar()
@@ -144,7 +144,7 @@ def cmd_fig13(args: argparse.Namespace) -> int:
 
 
 def cmd_reference(args: argparse.Namespace) -> int:
-    from .parameters import case_reference
+    from thrombosim.case.casefile import case_reference
 
     print("| key | default | allowed | meaning |")
     print("|---|---|---|---|")

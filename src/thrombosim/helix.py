@@ -28,8 +28,8 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, ClassVar
 
-from .config import Section, integer, quantity
-from .errors import ParameterError
+from thrombosim.case.fields import Section, integer, quantity
+from thrombosim.errors import ParameterError
 
 log = logging.getLogger(__name__)
 
@@ -317,7 +317,7 @@ def swirl_correlation(table: str | Path | None = None) -> SwirlCorrelation:
     path = Path(table) if table is not None else calibration_table()
     if not path.is_file():
         return probe_correlation()
-    from .cfd.sweep import fit_torque_correlation, read_table
+    from thrombosim.cfd.sweep import fit_torque_correlation, read_table
 
     fit = fit_torque_correlation(read_table(path))
     log.info("swirl torque correlation from %s (%d points, rms misfit %.1f %%)", path,

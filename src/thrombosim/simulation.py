@@ -14,13 +14,13 @@ from functools import cached_property
 import numba
 import numpy as np
 
-from .chain import ChainModel, build_chain
-from .materials import PAPER_SPRING_WARNING, PAPER_TABLE, TABLE
-from .parameters import Case
-from .risk import HIGH_STRESS, FragmentationAssessment, assess_fragmentation
-from .solvers import SolverOutput, get_solver
-from .solvers.base import ProgressCallback
-from .stress import slice_stresses
+from thrombosim.case.casefile import Case
+from thrombosim.model.chain import ChainModel, build_chain
+from thrombosim.model.materials import PAPER_SPRING_WARNING, PAPER_TABLE, TABLE
+from thrombosim.model.risk import HIGH_STRESS, FragmentationAssessment, assess_fragmentation
+from thrombosim.model.stress import slice_stresses
+from thrombosim.solvers import SolverOutput, get_solver
+from thrombosim.solvers.base import ProgressCallback
 
 logger = logging.getLogger(__name__)
 

@@ -14,9 +14,9 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from .loads import torsion_ratio
-from .parameters import Case, load_case, with_overrides
-from .simulation import simulate
+from thrombosim.case.casefile import Case, load_case, with_overrides
+from thrombosim.model.loads import torsion_ratio
+from thrombosim.simulation import simulate
 
 logger = logging.getLogger(__name__)
 
@@ -74,7 +74,7 @@ def figure13(presets: Sequence[str] = ("paper-10mm", "paper-30mm"),
 
 def write_figure13(rows: list[dict], outdir: str | Path) -> Path:
     """``figure13.csv`` and ``figure13.png`` (grouped bars) into ``outdir``, atomically."""
-    from .io import atomic_directory
+    from thrombosim.output.files import atomic_directory
 
     outdir = Path(outdir)
     with atomic_directory(outdir) as tmp:

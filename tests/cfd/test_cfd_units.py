@@ -9,8 +9,8 @@ import pytest
 
 from thrombosim.cfd.case import poiseuille_inlet
 from thrombosim.cfd.mesh import angular_intervals
+from thrombosim.cfd.options import CfdSetup
 from thrombosim.cfd.runner import read_dat, torque_converged
-from thrombosim.cfd.setup import CfdSetup
 from thrombosim.cfd.sweep import (
     FIT_NAME,
     TorqueFit,

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from thrombosim.fem.options import FemSetup
 from thrombosim.fem.pipeline import run_fem
-from thrombosim.fem.setup import FemSetup
 
 pytestmark = [pytest.mark.fem,
               pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX not installed")]

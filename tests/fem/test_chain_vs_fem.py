@@ -15,9 +15,9 @@ import pytest
 
 import thrombosim.cli
 from thrombosim.fem.compare import compare_run
+from thrombosim.fem.options import FemSetup
 from thrombosim.fem.pipeline import run_fem
 from thrombosim.fem.reference import paper_case
-from thrombosim.fem.setup import FemSetup
 
 pytestmark = [pytest.mark.fem,
               pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX not installed")]

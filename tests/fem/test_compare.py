@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from thrombosim.contact import press_fit_pressure
+from thrombosim.case.casefile import with_overrides
 from thrombosim.fem.case_model import (
     lame_resistive_force,
     like_for_like_case,
@@ -18,9 +18,9 @@ from thrombosim.fem.case_model import (
 )
 from thrombosim.fem.compare import compare_run, format_table
 from thrombosim.fem.model import ElasticMaterial, HyperelasticMaterial
+from thrombosim.fem.options import FemSetup
 from thrombosim.fem.reference import paper_case
-from thrombosim.fem.setup import FemSetup
-from thrombosim.parameters import with_overrides
+from thrombosim.model.contact import press_fit_pressure
 
 
 def test_contact_comparison_uses_the_chain_lame_force(tmp_path):
@@ -74,7 +74,7 @@ def test_two_materials_map_to_the_fem_axis():
     data["clot"]["material"] = [
         {"model": "mooney-rivlin", "c10": "4 kPa", "c01": "2.5 kPa", "end": "4 mm"},
         {"model": "linear", "youngs_modulus": "100 kPa", "start": "4 mm"}]
-    from thrombosim.parameters import case_from_dict
+    from thrombosim.case.casefile import case_from_dict
 
     two = case_from_dict(data)
     zones = model_from_case(two, FemSetup()).zones

@@ -8,8 +8,8 @@ import pytest
 
 import thrombosim.fem.pipeline as pipeline
 from thrombosim.errors import ExternalToolError
+from thrombosim.fem.options import FemSetup
 from thrombosim.fem.runner import find_ccx, run_ccx
-from thrombosim.fem.setup import FemSetup
 
 _has_ccx = pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX not installed")
 

@@ -8,7 +8,7 @@ from casebuilder import make_case
 from scipy.linalg import eigh
 
 from thrombosim import simulate
-from thrombosim.chain import (
+from thrombosim.model.chain import (
     _chain_matrix,
     build_chain,
     equal_mass_fixed_free_frequencies,

@@ -7,7 +7,7 @@ of the helix torque correlation. gmsh and foamlib are the ``cfd`` extra; OpenFOA
 Debian package ``openfoam``.
 """
 
-from .pipeline import TipCfdResult, run_tip_cfd
-from .setup import RESOLUTIONS, CfdSetup
+from thrombosim.cfd.options import RESOLUTIONS, CfdSetup
+from thrombosim.cfd.pipeline import TipCfdResult, run_tip_cfd
 
 __all__ = ["CfdSetup", "RESOLUTIONS", "TipCfdResult", "run_tip_cfd"]

@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ExternalToolError
-from .setup import CfdSetup
+from thrombosim.cfd.options import CfdSetup
+from thrombosim.errors import ExternalToolError
 
 log = logging.getLogger(__name__)
 

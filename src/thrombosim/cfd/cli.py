@@ -15,10 +15,10 @@ import shlex
 import sys
 from typing import Any
 
-from ..errors import ParameterError
-from ..helix import HelixGeometry
-from ..units import parse_quantity
-from .setup import RESOLUTIONS, CfdSetup
+from thrombosim.case.units import parse_quantity
+from thrombosim.cfd.options import RESOLUTIONS, CfdSetup
+from thrombosim.errors import ParameterError
+from thrombosim.helix import HelixGeometry
 
 log = logging.getLogger(__name__)
 
@@ -89,7 +89,7 @@ def add_parsers(subparsers: Any) -> None:
 
 
 def _preset(name: str) -> HelixGeometry:
-    from .. import helix
+    from thrombosim import helix
 
     for attr in ("helix_preset", "get_preset", "load_preset", "preset"):
         fn = getattr(helix, attr, None)
@@ -131,7 +131,7 @@ def _quantities(values: list[str], unit: str, name: str) -> list[float]:
 
 def cmd_cfd(args: argparse.Namespace) -> int:
     """Handler of ``thrombosim cfd``: prints the summary as JSON."""
-    from .pipeline import run_tip_cfd
+    from thrombosim.cfd.pipeline import run_tip_cfd
 
     result = run_tip_cfd(_geometry(args), _setup(args), args.output,
                          keep_case=not args.no_case)
@@ -142,7 +142,7 @@ def cmd_cfd(args: argparse.Namespace) -> int:
 
 def cmd_cfd_sweep(args: argparse.Namespace) -> int:
     """Handler of ``thrombosim cfd-sweep``: prints the fit as JSON."""
-    from .sweep import run_sweep
+    from thrombosim.cfd.sweep import run_sweep
 
     command = "thrombosim " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     if "cfd-sweep" not in command:  # called from Python, not the command line

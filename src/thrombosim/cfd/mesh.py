@@ -32,9 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ExternalToolError
-from ..helix import HelixGeometry
-from .setup import CfdSetup
+from thrombosim.cfd.options import CfdSetup
+from thrombosim.errors import ExternalToolError
+from thrombosim.helix import HelixGeometry
 
 log = logging.getLogger(__name__)
 

@@ -20,12 +20,12 @@ from typing import Any
 
 import numpy as np
 
-from ..helix import HelixGeometry
-from . import post
-from .case import _write_dict, control_dict, set_wall_patches, write_case
-from .mesh import TipMesh, build_tip_mesh
-from .runner import SolverRun, check_openfoam, gmsh_to_foam, run_simple, run_tool
-from .setup import CfdSetup
+from thrombosim.cfd import post
+from thrombosim.cfd.case import _write_dict, control_dict, set_wall_patches, write_case
+from thrombosim.cfd.mesh import TipMesh, build_tip_mesh
+from thrombosim.cfd.options import CfdSetup
+from thrombosim.cfd.runner import SolverRun, check_openfoam, gmsh_to_foam, run_simple, run_tool
+from thrombosim.helix import HelixGeometry
 
 log = logging.getLogger(__name__)
 
@@ -141,7 +141,7 @@ def run_tip_cfd(geometry: HelixGeometry, setup: CfdSetup, output: str | os.PathL
         gmsh or OpenFOAM missing or failing (with the log tail).
     """
     check_openfoam()
-    from .mesh import _import_gmsh
+    from thrombosim.cfd.mesh import _import_gmsh
 
     _import_gmsh()
     out = Path(output).resolve()
@@ -223,7 +223,7 @@ def _write_outputs(result: TipCfdResult, folder: Path, figures: bool) -> None:
             for row in zip(prof["r"], prof["u_theta"], prof["u_z"], strict=True):
                 w.writerow([plane, *(f"{v:.9g}" for v in row)])
     if figures:
-        from .plots import tip_figure
+        from thrombosim.cfd.plots import tip_figure
 
         fig = tip_figure(result)
         fig.savefig(folder / "tip_cfd.png", dpi=120)

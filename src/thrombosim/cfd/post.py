@@ -24,8 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .case import _import_foamlib
-from .runner import read_dat
+from thrombosim.cfd.case import _import_foamlib
+from thrombosim.cfd.runner import read_dat
 
 
 @dataclass(frozen=True)

@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ExternalToolError
-from .setup import CfdSetup
+from thrombosim.cfd.options import CfdSetup
+from thrombosim.errors import ExternalToolError
 
 log = logging.getLogger(__name__)
 
@@ -222,7 +222,7 @@ def torque_converged(history: dict[str, np.ndarray], window: int, tolerance: flo
 
 
 def _request_stop(case_dir: Path) -> None:
-    from .case import _import_foamlib
+    from thrombosim.cfd.case import _import_foamlib
 
     foamlib = _import_foamlib()
     foamlib.FoamFile(case_dir / "system" / "controlDict")["stopAt"] = "writeNow"

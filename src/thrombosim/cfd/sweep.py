@@ -30,10 +30,10 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError
-from ..helix import HelixGeometry, SwirlCorrelation
-from .pipeline import _replace_dir, run_tip_cfd
-from .setup import CfdSetup
+from thrombosim.cfd.options import CfdSetup
+from thrombosim.cfd.pipeline import _replace_dir, run_tip_cfd
+from thrombosim.errors import ParameterError
+from thrombosim.helix import HelixGeometry, SwirlCorrelation
 
 log = logging.getLogger(__name__)
 

@@ -11,12 +11,18 @@ Optional dependencies: ``pip install 'thrombosim[fem]'`` (gmsh, meshio) and the 
 package ``calculix-ccx``.
 """
 
-from .case_model import like_for_like_case, model_from_case
-from .compare import compare_run, format_table
-from .mesh import MeshGeometry, TetMesh, build_mesh, check_jacobians
-from .model import ElasticMaterial, FemModel, HyperelasticMaterial, Incrementation, MaterialZone
-from .pipeline import FemResult, run_fem
-from .setup import MESH_LEVELS, PAPER_MOONEY_RIVLIN, FemSetup
+from thrombosim.fem.case_model import like_for_like_case, model_from_case
+from thrombosim.fem.compare import compare_run, format_table
+from thrombosim.fem.mesh import MeshGeometry, TetMesh, build_mesh, check_jacobians
+from thrombosim.fem.model import (
+    ElasticMaterial,
+    FemModel,
+    HyperelasticMaterial,
+    Incrementation,
+    MaterialZone,
+)
+from thrombosim.fem.options import MESH_LEVELS, PAPER_MOONEY_RIVLIN, FemSetup
+from thrombosim.fem.pipeline import FemResult, run_fem
 
 __all__ = [
     "MESH_LEVELS",

@@ -1,14 +1,14 @@
-"""Build the FEM model inputs from a core :class:`~thrombosim.parameters.Case`.
+"""Build the FEM model inputs from a core :class:`~thrombosim.case.casefile.Case`.
 
 Same case, same numbers as the chain model: clot geometry, materials along the clot
 (measured from the proximal face in the case, mapped to the FEM axis x = L - s), artery,
 interference and friction from ``case.contact``; the load is the suction pressure times
-the loaded area (:func:`thrombosim.loads.loaded_area`) as a fixed-direction force, with a
+the loaded area (:func:`thrombosim.model.loads.loaded_area`) as a fixed-direction force, with a
 torque T = ratio F r when ``case.suction.torsion_ratio > 0``.
 
 Materials: a Mooney-Rivlin case material keeps its C10, C01 (D1 from the clot's Poisson
 ratio); any other law enters through its small-strain modulus E0 (the chain model's own
-:meth:`~thrombosim.materials.MaterialLaw.small_strain_modulus`), as neo-Hookean with
+:meth:`~thrombosim.model.materials.MaterialLaw.small_strain_modulus`), as neo-Hookean with
 C10 = E0 / 6 (E = 6 (C10 + C01) in the incompressible limit) or as ``*ELASTIC``.
 """
 
@@ -18,16 +18,16 @@ import logging
 import math
 from dataclasses import replace
 
-from ..errors import ParameterError
-from .mesh import MeshGeometry
-from .model import (
+from thrombosim.errors import ParameterError
+from thrombosim.fem.mesh import MeshGeometry
+from thrombosim.fem.model import (
     ElasticMaterial,
     FemModel,
     HyperelasticMaterial,
     Incrementation,
     MaterialZone,
 )
-from .setup import PAPER_MOONEY_RIVLIN, FemSetup
+from thrombosim.fem.options import PAPER_MOONEY_RIVLIN, FemSetup
 
 log = logging.getLogger(__name__)
 
@@ -48,7 +48,7 @@ def clot_material(case, index: int, setup: FemSetup) -> HyperelasticMaterial | E
     -------
     HyperelasticMaterial or ElasticMaterial
     """
-    from ..materials import material_law
+    from thrombosim.model.materials import material_law
 
     nu, rho = case.clot.poisson_ratio, _density(case)
     if setup.material in PAPER_MOONEY_RIVLIN:
@@ -77,7 +77,7 @@ def _density(case) -> float:
 
 def suction_force(case) -> float:
     """Peak suction force: pressure x loaded area [N]."""
-    from ..loads import loaded_area
+    from thrombosim.model.loads import loaded_area
 
     return case.suction.pressure * loaded_area(case)
 
@@ -85,10 +85,10 @@ def suction_force(case) -> float:
 def lame_resistive_force(case) -> dict:
     """The chain model's press-fit numbers (Lame pressure and static resistive force).
 
-    Uses :mod:`thrombosim.contact` with the clot modulus the chain would use
+    Uses :mod:`thrombosim.model.contact` with the clot modulus the chain would use
     (``contact.clot_youngs_modulus`` or the distal material's small-strain modulus).
     """
-    from ..chain import build_chain
+    from thrombosim.model.chain import build_chain
 
     chain = build_chain(case)
     pressure = chain.contact_pressure
@@ -177,7 +177,7 @@ def like_for_like_case(case, setup: FemSetup, slices: int | None = None):
     -------
     Case
     """
-    from ..parameters import MaterialParameters, validate_case
+    from thrombosim.case.casefile import MaterialParameters, validate_case
 
     materials = case.materials
     if setup.material in PAPER_MOONEY_RIVLIN:

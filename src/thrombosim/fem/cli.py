@@ -62,7 +62,7 @@ def add_parsers(subparsers: Any) -> None:
 
 
 def _setup_from_args(args: argparse.Namespace):
-    from .setup import FemSetup
+    from thrombosim.fem.options import FemSetup
 
     data = {"stage": args.stage, "mesh": args.mesh, "material": args.material,
             "load_scale": args.load_scale, "max_increment": args.max_increment,
@@ -81,9 +81,9 @@ def cmd_fem(args: argparse.Namespace) -> int:
     """Handler of ``thrombosim fem``."""
     from pathlib import Path
 
-    from ..cli import load_case_from_args
-    from ..errors import ParameterError
-    from .pipeline import run_fem
+    from thrombosim.cli import load_case_from_args
+    from thrombosim.errors import ParameterError
+    from thrombosim.fem.pipeline import run_fem
 
     if Path(args.output).exists() and not args.overwrite:
         raise ParameterError("--output", args.output, "a folder that does not exist yet",
@@ -113,11 +113,11 @@ def cmd_fem(args: argparse.Namespace) -> int:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """Handler of ``thrombosim compare``."""
-    from .compare import compare_run, format_table
+    from thrombosim.fem.compare import compare_run, format_table
 
     comparison = compare_run(args.fem_dir)
     if not args.no_figures and comparison["stage"] == "bonded":
-        from .plots import save_comparison_figures
+        from thrombosim.fem.plots import save_comparison_figures
 
         save_comparison_figures(comparison, args.fem_dir)
     if args.json:

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .case_model import like_for_like_case
-from .setup import FemSetup
+from thrombosim.fem.case_model import like_for_like_case
+from thrombosim.fem.options import FemSetup
 
 log = logging.getLogger(__name__)
 
@@ -165,7 +165,7 @@ def compare_run(fem_dir: str | Path, write: bool = True) -> dict:
 
 EXPLANATIONS.update({
     "slide_force": (
-        "Chain: Lame press-fit pressure x friction x contact area (thrombosim.contact, the "
+        "Chain: Lame press-fit pressure x friction x contact area (thrombosim.model.contact, the "
         "chain model's resistive force). FEM: largest axial force on the pulled proximal face "
         "while the clot slides out of the fitted artery (Coulomb friction, penalty contact). "
         "They differ because (a) after the fit the FEM pressure is higher than Lame's "
@@ -185,7 +185,7 @@ EXPLANATIONS.update({
 
 def _compare_contact(folder: Path, summary: dict, case, write: bool) -> dict:
     """Contact stage: FEM sliding force vs the chain's Lame resistive force."""
-    from .case_model import lame_resistive_force
+    from thrombosim.fem.case_model import lame_resistive_force
 
     lame = lame_resistive_force(case)
     rows = [

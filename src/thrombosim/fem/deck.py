@@ -2,7 +2,7 @@
 
 The deck is written in the consistent unit system mm, N, MPa, tonne/mm^3, s (CalculiX has
 no units; contact penalty stiffness and tolerances are better conditioned in mm than in m).
-The conversion happens only in :data:`DECK_UNITS`, through :mod:`thrombosim.units`.
+The conversion happens only in :data:`DECK_UNITS`, through :mod:`thrombosim.case.units`.
 
 Stages (one ``*STEP``, NLGEOM, always with an explicit ``*AMPLITUDE`` because the default
 ramp differs between ``*STATIC`` and ``*DYNAMIC``):
@@ -30,10 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..units import si_to
-from .loads import axial_force_and_torque_loads
-from .mesh import ARTERY, CLOT, TetMesh
-from .model import ElasticMaterial, FemModel, HyperelasticMaterial
+from thrombosim.case.units import si_to
+from thrombosim.fem.loads import axial_force_and_torque_loads
+from thrombosim.fem.mesh import ARTERY, CLOT, TetMesh
+from thrombosim.fem.model import ElasticMaterial, FemModel, HyperelasticMaterial
 
 
 @dataclass(frozen=True)

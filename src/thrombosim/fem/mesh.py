@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ExternalToolError, SolverError
-from ..units import si_to
+from thrombosim.case.units import si_to
+from thrombosim.errors import ExternalToolError, SolverError
 
 log = logging.getLogger(__name__)
 

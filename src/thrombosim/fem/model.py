@@ -3,7 +3,7 @@
 :class:`FemModel` holds the meshed geometry, the clot materials by axial zone, the artery,
 the stage (``bonded``, ``contact``, ``dynamic``), the load (a fixed-direction axial force
 and an optional torque on the proximal face) and the incrementation. It is built from a
-core :class:`~thrombosim.parameters.Case` by :func:`thrombosim.fem.case_model.model_from_case`
+core :class:`~thrombosim.case.casefile.Case` by :func:`thrombosim.fem.case_model.model_from_case`
 or directly (tests, studies). Everything is SI [m, N, Pa, kg/m^3, s].
 """
 
@@ -12,8 +12,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..errors import ParameterError
-from .mesh import MeshGeometry
+from thrombosim.errors import ParameterError
+from thrombosim.fem.mesh import MeshGeometry
 
 STAGES = ("bonded", "contact", "dynamic")
 

@@ -29,13 +29,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .case_model import model_from_case
-from .deck import fixed_set, load_amplitude, write_deck
-from .mesh import TetMesh, build_mesh, check_jacobians
-from .model import FemModel
-from .results import ClotHistory, clot_history, write_vtu
-from .runner import find_ccx, run_ccx
-from .setup import FemSetup
+from thrombosim.fem.case_model import model_from_case
+from thrombosim.fem.deck import fixed_set, load_amplitude, write_deck
+from thrombosim.fem.mesh import TetMesh, build_mesh, check_jacobians
+from thrombosim.fem.model import FemModel
+from thrombosim.fem.options import FemSetup
+from thrombosim.fem.results import ClotHistory, clot_history, write_vtu
+from thrombosim.fem.runner import find_ccx, run_ccx
 
 log = logging.getLogger(__name__)
 
@@ -297,7 +297,7 @@ def run_fem(case, setup: FemSetup | None = None, out_dir: str | Path | None = No
         result.summary["setup"] = _setup_dict(setup)
         result.summary["case"] = getattr(case, "name", None)
         if model.stage != "bonded" and case is not None:
-            from .case_model import lame_resistive_force
+            from thrombosim.fem.case_model import lame_resistive_force
 
             lame = lame_resistive_force(case)
             result.summary["lame_pressure_kPa"] = lame["pressure_Pa"] / 1e3
@@ -314,6 +314,6 @@ def run_fem(case, setup: FemSetup | None = None, out_dir: str | Path | None = No
 
 
 def _setup_dict(setup: FemSetup) -> dict:
-    from ..config import section_to_dict
+    from thrombosim.case.fields import section_to_dict
 
     return section_to_dict(setup)

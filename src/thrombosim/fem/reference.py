@@ -22,7 +22,7 @@ REFERENCE_DIR = Path(__file__).resolve().parent.parent / "data" / "fem_reference
 
 def paper_case(length: str = "10 mm", contact_length: str = "6 mm", pressure: str = "30 kPa"):
     """The paper's clot as a self-contained case (independent of the presets)."""
-    from ..parameters import case_from_dict
+    from thrombosim.case.casefile import case_from_dict
 
     return case_from_dict({
         "case": {"name": f"paper-{length.replace(' ', '')}-bonded",
@@ -46,11 +46,11 @@ def bonded_convergence(length: str = "10 mm", levels: tuple[str, ...] = ("coarse
         Per level: nodes, elements, ccx time, elongation and stresses with their relative
         difference to the chain; the chain's values.
     """
-    from .. import simulate
-    from .case_model import like_for_like_case
-    from .compare import chain_at_fem_loads
-    from .pipeline import run_fem
-    from .setup import FemSetup
+    from thrombosim import simulate
+    from thrombosim.fem.case_model import like_for_like_case
+    from thrombosim.fem.compare import chain_at_fem_loads
+    from thrombosim.fem.options import FemSetup
+    from thrombosim.fem.pipeline import run_fem
 
     case = paper_case(length)
     rows = []
@@ -95,10 +95,10 @@ def contact_slide(out_dir: Path, length: str = "10 mm", mesh: str = "coarse",
     the bulky ccx/ files and VTU) and the comparison with the chain's Lame resistive
     force into ``out_dir``.
     """
-    from ..parameters import with_overrides
-    from .compare import compare_run
-    from .pipeline import run_fem
-    from .setup import FemSetup
+    from thrombosim.case.casefile import with_overrides
+    from thrombosim.fem.compare import compare_run
+    from thrombosim.fem.options import FemSetup
+    from thrombosim.fem.pipeline import run_fem
 
     case = with_overrides(paper_case(length), {"contact.model": "press-fit"})
     setup = FemSetup.from_mapping({

@@ -21,10 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ExternalToolError
-from ..units import parse_quantity
-from .deck import DECK_UNITS, DeckUnits
-from .mesh import TetMesh
+from thrombosim.case.units import parse_quantity
+from thrombosim.errors import ExternalToolError
+from thrombosim.fem.deck import DECK_UNITS, DeckUnits
+from thrombosim.fem.mesh import TetMesh
 
 _HEADER = re.compile(r"^\s*(?P<what>[a-z][a-z ]*?)\s*\((?P<cols>[^)]*)\)\s+for\s+"
                      r"(?:set\s+(?P<set>\S+)|all contact elements)\s+and time\s+"

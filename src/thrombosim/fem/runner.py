@@ -16,7 +16,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import ExternalToolError
+from thrombosim.errors import ExternalToolError
 
 log = logging.getLogger(__name__)
 

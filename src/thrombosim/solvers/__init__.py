@@ -9,7 +9,7 @@ quasi-static  --     unconditional                        equilibrium; stops at 
 ============  =====  ===================================  =================================
 """
 
-from . import explicit, implicit  # noqa: F401  (register the solvers)
-from .base import SOLVERS, Solver, SolverOutput, get_solver, register
+from thrombosim.solvers import explicit, implicit  # noqa: F401  (register the solvers)
+from thrombosim.solvers.base import SOLVERS, Solver, SolverOutput, get_solver, register
 
 __all__ = ["SOLVERS", "Solver", "SolverOutput", "get_solver", "register"]

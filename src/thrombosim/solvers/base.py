@@ -1,6 +1,6 @@
 """Solver contract and registry.
 
-A solver integrates a :class:`~thrombosim.chain.ChainModel` over the case's duration and
+A solver integrates a :class:`~thrombosim.model.chain.ChainModel` over the case's duration and
 returns a :class:`SolverOutput`. To add a method:
 
 1. subclass :class:`Solver`, set ``name``, ``order`` (of accuracy in dt) and
@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..chain import ChainModel
-from ..errors import ParameterError
-from ..parameters import Case
+from thrombosim.case.casefile import Case
+from thrombosim.errors import ParameterError
+from thrombosim.model.chain import ChainModel
 
 ProgressCallback = Callable[[float], None]
 

@@ -29,11 +29,11 @@ import math
 import numba
 import numpy as np
 
-from ..chain import ChainModel
-from ..errors import SolverError, StabilityError
-from ..materials import spring_force
-from ..parameters import Case
-from .base import ProgressCallback, Solver, SolverOutput, output_times, register
+from thrombosim.case.casefile import Case
+from thrombosim.errors import SolverError, StabilityError
+from thrombosim.model.chain import ChainModel
+from thrombosim.model.materials import spring_force
+from thrombosim.solvers.base import ProgressCallback, Solver, SolverOutput, output_times, register
 
 logger = logging.getLogger(__name__)
 
@@ -363,7 +363,7 @@ class _CircuitArrays:
             self.out = np.zeros((5, 1))
             self.vclot = np.zeros(1)
             return
-        from ..suction.coupling import step_matrices
+        from thrombosim.suction.coupling import step_matrices
 
         self.circuit = circuit
         self.open, self.cork = (self._pack(*step_matrices(circuit, dt, c)) for c in (False, True))

@@ -38,12 +38,12 @@ import math
 import numba
 import numpy as np
 
-from ..chain import ChainModel
-from ..errors import SolverError
-from ..materials import spring_force
-from ..parameters import Case
-from .base import ProgressCallback, Solver, SolverOutput, output_times, register
-from .explicit import _weakened
+from thrombosim.case.casefile import Case
+from thrombosim.errors import SolverError
+from thrombosim.model.chain import ChainModel
+from thrombosim.model.materials import spring_force
+from thrombosim.solvers.base import ProgressCallback, Solver, SolverOutput, output_times, register
+from thrombosim.solvers.explicit import _weakened
 
 logger = logging.getLogger(__name__)
 

@@ -11,10 +11,10 @@
 - :mod:`.bgt`: optional cross-check with BondGraphTools.
 """
 
-from .circuit import Cell, Circuit
-from .coupling import CircuitStepper
-from .devices import LINES, SOURCES, line_preset, make_circuit, source_preset
-from .elements import (
+from thrombosim.suction.circuit import Cell, Circuit
+from thrombosim.suction.coupling import CircuitStepper
+from thrombosim.suction.devices import LINES, SOURCES, line_preset, make_circuit, source_preset
+from thrombosim.suction.elements import (
     Blood,
     Line,
     Source,
@@ -24,7 +24,7 @@ from .elements import (
     poiseuille_resistance,
     wall_compliance,
 )
-from .simulate import CircuitResult, simulate_circuit
+from thrombosim.suction.simulate import CircuitResult, simulate_circuit
 
 __all__ = [
     "Blood", "Cell", "Circuit", "CircuitResult", "CircuitStepper", "LINES", "Line", "SOURCES",

@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import ExternalToolError
-from .circuit import Circuit
+from thrombosim.errors import ExternalToolError
+from thrombosim.suction.circuit import Circuit
 
 
 def _import_bgt():

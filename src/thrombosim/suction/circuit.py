@@ -51,8 +51,8 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from ..errors import ParameterError
-from .elements import Blood, Line, Source, Tip
+from thrombosim.errors import ParameterError
+from thrombosim.suction.elements import Blood, Line, Source, Tip
 
 
 @dataclass(frozen=True)
@@ -101,7 +101,7 @@ class Circuit:
         (``{"preset": "catheter-0.068in", "length": "150 cm"}``). Lines run from the source
         to the tip. Unknown keys raise :class:`~thrombosim.errors.ParameterError`.
         """
-        from .devices import LINES, SOURCES
+        from thrombosim.suction.devices import LINES, SOURCES
 
         data = dict(data or {})
         allowed = {"source", "lines", "tip", "blood"}

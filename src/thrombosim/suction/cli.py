@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from ..units import parse_quantity
-from .devices import LINES, SOURCES, make_circuit
-from .simulate import simulate_circuit
+from thrombosim.case.units import parse_quantity
+from thrombosim.suction.devices import LINES, SOURCES, make_circuit
+from thrombosim.suction.simulate import simulate_circuit
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -110,7 +110,7 @@ def _save_plot(path: Path, result: Any) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .plots import plot_circuit
+    from thrombosim.suction.plots import plot_circuit
 
     axes = plot_circuit(result)
     fig = axes[0].figure
@@ -142,7 +142,7 @@ def add_helix_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 def cmd_helix(args: argparse.Namespace) -> int:
     """Handler of ``thrombosim helix``: prints one JSON object per preset."""
-    from .. import helix
+    from thrombosim import helix
 
     force = parse_quantity(args.force, "N", "--force")
     flow = parse_quantity(args.flow, "mL/s", "--flow")

@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .circuit import Circuit
-from .simulate import _foh_matrices, _with_volume_integrators
+from thrombosim.suction.circuit import Circuit
+from thrombosim.suction.simulate import _foh_matrices, _with_volume_integrators
 
 
 def step_matrices(circuit: Circuit, dt: float, corked: bool

@@ -25,9 +25,9 @@ from collections.abc import Mapping
 from types import MappingProxyType
 from typing import Any
 
-from ..errors import ParameterError
-from .circuit import Circuit
-from .elements import Blood, Line, Source, Tip
+from thrombosim.errors import ParameterError
+from thrombosim.suction.circuit import Circuit
+from thrombosim.suction.elements import Blood, Line, Source, Tip
 
 _NOTE = "Penumbra/Stryker/Medtronic catheters of this class; length and wall assumed"
 

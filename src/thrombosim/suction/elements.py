@@ -1,6 +1,6 @@
 """Elements of the aspiration circuit: blood, line sections, vacuum sources, catheter tip.
 
-Every element is a frozen dataclass built with the :mod:`thrombosim.config` field helpers
+Every element is a frozen dataclass built with the :mod:`thrombosim.case.fields` field helpers
 (user quantities such as ``"130 cm"``, ``"0.068 in"``, ``"-86.8 kPa"``, ``"3.5 mPa*s"``,
 stored in SI) plus small pure functions giving its bond-graph parameters:
 
@@ -32,8 +32,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..config import Section, array, choice, flag, integer, quantity, text
-from ..errors import ParameterError
+from thrombosim.case.fields import Section, array, choice, flag, integer, quantity, text
+from thrombosim.errors import ParameterError
 
 #: Standard atmosphere [Pa]; absolute pressure of the reference (blood at the tip).
 ATMOSPHERIC_PRESSURE = 101_325.0

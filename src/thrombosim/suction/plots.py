@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .simulate import CircuitResult
+from thrombosim.suction.simulate import CircuitResult
 
 
 def plot_circuit(result: CircuitResult, axes: Any = None) -> Any:

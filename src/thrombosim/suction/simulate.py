@@ -15,9 +15,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from ..errors import ParameterError
-from .circuit import Circuit
-from .elements import ATMOSPHERIC_PRESSURE
+from thrombosim.errors import ParameterError
+from thrombosim.suction.circuit import Circuit
+from thrombosim.suction.elements import ATMOSPHERIC_PRESSURE
 
 log = logging.getLogger(__name__)
 

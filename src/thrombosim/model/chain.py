@@ -29,10 +29,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import contact as contact_law
-from .loads import circuit_of, loaded_area, pressure_table, torsion_ratio
-from .materials import MaterialLaw, material_law
-from .parameters import Case
+from thrombosim.case.casefile import Case
+from thrombosim.model import contact as contact_law
+from thrombosim.model.loads import circuit_of, loaded_area, pressure_table, torsion_ratio
+from thrombosim.model.materials import MaterialLaw, material_law
 
 
 @dataclass(frozen=True)

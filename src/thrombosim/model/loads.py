@@ -6,14 +6,14 @@ import math
 
 import numpy as np
 
-from .parameters import Case, suction_table
+from thrombosim.case.casefile import Case, suction_table
 
 
 def circuit_of(case: Case):
     """The :class:`~thrombosim.suction.Circuit` of a ``circuit`` profile, or ``None``."""
     if case.suction.profile != "circuit":
         return None
-    from .suction import Circuit
+    from thrombosim.suction import Circuit
 
     return Circuit.from_mapping(case.circuit, "circuit")
 
@@ -36,8 +36,8 @@ def torsion_ratio(case: Case) -> float:
     """T / (F r) of the case: given, or from the helical tip preset (engagement model)."""
     if case.suction.helix is None:
         return case.suction.torsion_ratio
-    from .helix import helix_preset
-    from .helix import torsion_ratio as helix_ratio
+    from thrombosim.helix import helix_preset
+    from thrombosim.helix import torsion_ratio as helix_ratio
 
     return helix_ratio(helix_preset(case.suction.helix), radius=0.5 * case.clot.diameter)
 

@@ -24,7 +24,7 @@ from typing import Any
 
 import tomllib
 
-from .config import (
+from thrombosim.case.fields import (
     array,
     build_section,
     choice,
@@ -36,8 +36,8 @@ from .config import (
     section_to_dict,
     text,
 )
-from .errors import ParameterError
-from .units import format_quantity, parse_quantity
+from thrombosim.case.units import format_quantity, parse_quantity
+from thrombosim.errors import ParameterError
 
 ATMOSPHERE = 101325.0  # [Pa]
 PRESET_DIR = Path(__file__).parent / "presets"
@@ -371,14 +371,14 @@ def validate_case(case: Case) -> Case:
             raise ParameterError("solver.method", solver.method, "'explicit' with "
                                  "suction.profile = 'circuit' (the coupled circuit is "
                                  "integrated in the explicit solver only)")
-        from .suction import Circuit
+        from thrombosim.suction import Circuit
 
         Circuit.from_mapping(case.circuit, "circuit")  # validates every circuit field
     elif case.circuit is not None:
         raise ParameterError("suction.profile", suction.profile,
                              "'circuit' when the case has a [circuit] table")
     if suction.helix is not None:
-        from .helix import HELIX_PRESETS
+        from thrombosim.helix import HELIX_PRESETS
 
         if suction.helix not in HELIX_PRESETS:
             raise ParameterError("suction.helix", suction.helix,

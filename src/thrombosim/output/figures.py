@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .simulation import SimulationResult
+from thrombosim.simulation import SimulationResult
 
 
 def _axes(ax):

@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
-from ..config import Section, choice, integer, number, quantity
+from thrombosim.case.fields import Section, choice, integer, number, quantity
 
 #: Mesh levels: cells around the circumference; the other counts follow from it, so a
 #: level step refines every direction by the same ratio (1.5).

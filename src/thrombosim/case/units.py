@@ -11,7 +11,7 @@ from functools import lru_cache
 
 import pint
 
-from .errors import ParameterError
+from thrombosim.errors import ParameterError
 
 # cache_folder=":auto:" keeps pint's parsed unit definitions on disk: the registry then
 # builds in ~50 ms instead of ~0.5 s, which matters for a command line that answers at once

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .simulation import SimulationResult
+from thrombosim.simulation import SimulationResult
 
 # per-slice CSV columns: (dataset variable, column name, factor from SI)
 SLICE_COLUMNS = [
@@ -134,7 +134,7 @@ def write_results(result: SimulationResult, outdir: str | Path, figures: bool = 
         write_slice_csv(result, tmp / "results.csv")
         write_time_csv(result, tmp / "timeseries.csv")
         if figures:
-            from .plotting import save_standard_figures
+            from thrombosim.output.figures import save_standard_figures
 
             save_standard_figures(result, tmp)
         if extra is not None:

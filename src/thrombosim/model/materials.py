@@ -36,8 +36,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from .errors import ParameterError
-from .parameters import MaterialParameters
+from thrombosim.case.casefile import MaterialParameters
+from thrombosim.errors import ParameterError
 
 LINEAR, TABLE, MOONEY_RIVLIN, PAPER_SPRING, PAPER_TABLE = 0, 1, 2, 3, 4
 _MIN_STRETCH = 1e-3

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-from .errors import ParameterError
+from thrombosim.errors import ParameterError
 
 
 def press_fit_pressure(interference: float, diameter: float, outer_diameter: float,

@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ParameterError
-from .units import format_quantity, parse_quantity, si_to
+from thrombosim.case.units import format_quantity, parse_quantity, si_to
+from thrombosim.errors import ParameterError
 
 _META = "thrombosim"
 

@@ -1,0 +1,1 @@
+"""The case: validated parameter sections with units, presets and case files."""

@@ -1,0 +1,1 @@
+"""Results on disk: the output-folder policy, data files and figures."""
