@@ -1,15 +1,40 @@
-"""Exception hierarchy of thrombosim.
+"""Exception hierarchy of thrombosim and the exit codes of the command line.
 
 Every error subclasses a built-in so that callers can catch it the usual way
 (``ParameterError`` is a ``ValueError``), and carries the information a user needs to
 fix the input: the field, the value given and what is allowed.
+
+Exit codes of ``thrombosim`` (each error class carries its own as ``exit_code``):
+
+====  ==================================================================================
+code  meaning
+====  ==================================================================================
+0     success
+2     bad input: a case field, an option, a file, an output folder, a run too costly
+3     the computation failed or did not converge (nothing is reported as a result)
+4     an external engine (gmsh, CalculiX, OpenFOAM) is missing or failed
+70    an unexpected internal error: one line on stderr and a saved traceback file
+====  ==================================================================================
 """
 
 from __future__ import annotations
 
+EXIT_OK = 0
+EXIT_INPUT = 2
+EXIT_SOLVER = 3
+EXIT_ENGINE = 4
+EXIT_INTERNAL = 70
+
+EXIT_CODES_HELP = (
+    "exit codes: 0 success; 2 bad input (field, option, file, output folder, cost); "
+    "3 solver failed or did not converge; 4 external engine missing or failed; "
+    "70 internal error (traceback saved to a file)")
+
 
 class ThrombosimError(Exception):
     """Base class of all thrombosim errors."""
+
+    exit_code: int = EXIT_INTERNAL
 
 
 class ParameterError(ThrombosimError, ValueError):
@@ -23,7 +48,11 @@ class ParameterError(ThrombosimError, ValueError):
         The value that was given.
     allowed : str
         What would have been accepted, e.g. ``"0 <= value < 0.5"``.
+    hint : str, optional
+        Why, or what to do instead.
     """
+
+    exit_code = EXIT_INPUT
 
     def __init__(self, field: str, value: object, allowed: str, hint: str = "") -> None:
         self.field = field
@@ -36,12 +65,24 @@ class ParameterError(ThrombosimError, ValueError):
         super().__init__(msg)
 
 
+class OutputPathError(ParameterError):
+    """An output location that would overwrite the user's files or cannot be written."""
+
+
+class CostError(ParameterError):
+    """A run whose estimated steps, memory or time exceed the allowed budget."""
+
+
 class SolverError(ThrombosimError, RuntimeError):
     """A solver could not produce a valid result (divergence, no convergence)."""
 
+    exit_code = EXIT_SOLVER
+
 
 class StabilityError(SolverError):
-    """The explicit time step is above the stability limit of the chain."""
+    """The explicit time step is above the stability limit of the chain (an input fix)."""
+
+    exit_code = EXIT_INPUT
 
     def __init__(self, message: str, time_step: float, stable_time_step: float) -> None:
         self.time_step = time_step
@@ -62,6 +103,8 @@ class ExternalToolError(ThrombosimError, RuntimeError):
         The last lines of the program's output, if it ran.
     """
 
+    exit_code = EXIT_ENGINE
+
     def __init__(self, tool: str, message: str, output_tail: str = "") -> None:
         self.tool = tool
         self.output_tail = output_tail
@@ -69,3 +112,9 @@ class ExternalToolError(ThrombosimError, RuntimeError):
         if output_tail:
             text += "\n--- last lines of output ---\n" + output_tail
         super().__init__(text)
+
+
+class ConvergenceError(ThrombosimError, RuntimeError):
+    """An external engine ran but its answer did not converge (not a usable result)."""
+
+    exit_code = EXIT_SOLVER

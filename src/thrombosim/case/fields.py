@@ -17,8 +17,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
 from thrombosim.case.units import format_quantity, parse_quantity, si_to
 from thrombosim.errors import ParameterError
 
@@ -212,9 +210,11 @@ def build_section(cls: type, data: Mapping[str, Any] | None, path: str) -> Any:
     ParameterError
         On an unknown key or a value that does not satisfy its field.
     """
-    data = dict(data or {})
-    if not isinstance(data, dict):
-        raise ParameterError(path, data, "a table of keys")
+    if data is None:
+        data = {}
+    if not isinstance(data, Mapping):
+        raise ParameterError(path, data, "a table of keys (a [section] in TOML)")
+    data = dict(data)
     fields = {f.name: f for f in dataclasses.fields(cls) if spec_of(f) is not None}
     unit_keys = {f"{n}_unit" for n, f in fields.items() if spec_of(f).kind == "array"}
     for key in data:
@@ -287,6 +287,39 @@ def reference_rows(cls: type, path: str) -> list[tuple[str, str, str, str]]:
     return rows
 
 
-def as_float_array(values: Sequence[float] | None) -> np.ndarray:
-    """Tuple of SI floats as a numpy array (empty when ``None``)."""
-    return np.asarray(values if values is not None else (), dtype=float)
+def parse_field(cls: type, name: str, raw: Any, label: str | None = None) -> Any:
+    """Validate one value of the field ``name`` of section ``cls`` as the case file would.
+
+    Command-line options use this so that ``--rib-height "-0.1 mm"`` is refused with the
+    same message as the case-file key.
+
+    Parameters
+    ----------
+    cls : type
+        A section dataclass declared with the field helpers of this module.
+    name : str
+        Field name in ``cls``.
+    raw : object
+        The value as the user wrote it (``"0.1 mm"``).
+    label : str, optional
+        Name shown in errors (default: the field name), e.g. ``"--rib-height"``.
+
+    Returns
+    -------
+    object
+        The validated value in SI [base units].
+    """
+    fields = {f.name: f for f in dataclasses.fields(cls) if spec_of(f) is not None}
+    if name not in fields:  # pragma: no cover - programming error
+        raise KeyError(f"{cls.__name__} has no field {name!r}")
+    return parse_value(spec_of(fields[name]), label or name, raw, {})
+
+
+def replace_section(obj: Any, changes: Mapping[str, Any], path: str) -> Any:
+    """A copy of the section ``obj`` with ``changes`` (user values) applied and validated.
+
+    Unlike :func:`dataclasses.replace`, every changed value passes its field check.
+    """
+    data = section_to_dict(obj)
+    data.update({k: v for k, v in changes.items() if v is not None})
+    return build_section(type(obj), data, path)
