@@ -75,12 +75,14 @@ def test_netcdf_and_csv_contents(tmp_path):
     ds.close()
 
 
-def test_overwrite_existing_output_is_atomic(tmp_path):
+def test_overwrite_replaces_only_a_previous_result(tmp_path):
     out = tmp_path / "o"
-    out.mkdir()
-    (out / "stale.txt").write_text("old")
-    assert main(["run", "--preset", "paper-10mm", *FAST, "-o", str(out), "--no-figures"]) == 0
-    assert not (out / "stale.txt").exists()
+    args = ["run", "--preset", "paper-10mm", *FAST, "-o", str(out), "--no-figures"]
+    assert main(args) == 0
+    first = (out / "summary.json").read_bytes()
+    assert main(args) == 2  # a previous result is replaced only with --overwrite
+    assert (out / "summary.json").read_bytes() == first
+    assert main([*args, "--overwrite"]) == 0
     assert [p for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 
@@ -105,13 +107,3 @@ def test_console_script_runs():
     res = subprocess.run([sys.executable, "-m", "thrombosim.cli", "presets"],
                          capture_output=True, text=True, check=False)
     assert res.returncode == 0 and "paper-10mm" in res.stdout
-
-
-def test_readme_case_reference_is_current(capsys):
-    """The README's case-file reference is the output of `thrombosim reference`."""
-    from pathlib import Path
-
-    assert main(["reference"]) == 0
-    table = capsys.readouterr().out
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    assert table in readme, "regenerate the README table with `thrombosim reference`"

@@ -37,6 +37,7 @@ def test_held_clot_sees_the_stand_alone_circuit_pressure():
     """A bonded clot barely moves: the coupled face suction is the circuit's own response."""
     case = thrombosim.load_case("mca-pump-068-coupled", {
         "contact.model": "bonded", "contact.length": "6 mm", "solver.duration": "1 s",
+        "contact.friction_static": None, "contact.friction_kinetic": None,
         "clot.material.youngs_modulus": "100 MPa"})  # stiff: the face does not move
     r = thrombosim.simulate(case)
     alone = simulate_circuit(circuit_of(case), r.output.time, clot_flow=None, contact_time=0.0)
@@ -104,3 +105,25 @@ def test_coupled_case_through_the_cli(tmp_path, capsys):
     assert json.loads((tmp_path / "again" / "summary.json").read_text()) == s
     assert main(["show", "--preset", "mca-pump-068-coupled"]) == 0
     assert "circuit: resistance" in capsys.readouterr().out
+
+
+def test_case_holds_the_validated_circuit_and_writes_it_back():
+    from thrombosim.case.casefile import case_from_dict
+    from thrombosim.suction import Circuit
+
+    case = thrombosim.load_case("mca-pump-068-coupled")
+    assert isinstance(case.circuit, Circuit)
+    assert circuit_of(case) is case.circuit
+    data = case.to_dict()
+    assert isinstance(data["circuit"]["source"]["pressure"], str)  # user units
+    again = case_from_dict(data).circuit
+    assert again.face_area == pytest.approx(case.circuit.face_area, rel=1e-12)
+    assert again.source.suction == pytest.approx(case.circuit.source.suction, rel=1e-11)
+    assert [line.name for line in again.lines] == [line.name for line in case.circuit.lines]
+    assert again.total_resistance() == pytest.approx(case.circuit.total_resistance(),
+                                                     rel=1e-11)
+    for key, value in (("circuit.tip.closing_time", "-1 s"),
+                       ("circuit.lines", "[]"),
+                       ("circuit.blood.viscosity", "0 mPa*s")):
+        with pytest.raises(thrombosim.ParameterError, match=key.replace(".", r"\.")):
+            thrombosim.load_case("mca-pump-068-coupled", {key: value})

@@ -1,8 +1,10 @@
 """Helix presets and torque models: limits, closed forms, calibration."""
 
-import csv
 import dataclasses
+import json
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -17,8 +19,11 @@ from thrombosim.helix import (
     helix_preset,
     mean_lead_angle,
     probe_correlation,
+    read_fit_file,
+    shipped_fit_file,
     swirl_correlation,
     swirl_torque,
+    torque_summary,
     torsion_ratio,
 )
 
@@ -130,18 +135,68 @@ def test_swirl_correlation_probe_and_scaling():
     assert 1e-5 < swirl_torque(probe, 2e-6, corr) / (0.2 * probe.radius) < 1e-3
 
 
-def test_swirl_correlation_reads_a_cfd_table(tmp_path):
-    pytest.importorskip("thrombosim.cfd.sweep")  # the CFD package fits the table
+def test_swirl_correlation_reads_a_fit_file(tmp_path):
     a, b, c, d = 2.0e12, 1.7, 0.8, 2.2
-    path = tmp_path / "helix_torque_table.csv"
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["rib_height_m", "pitch_m", "flow_rate_m3s", "inner_diameter_m",
-                    "torque_Nm"])
-        for h in (0.1e-3, 0.2e-3):
-            for p in (3e-3, 6e-3):
-                for q in (1e-6, 3e-6):
-                    w.writerow([h, p, q, 2e-3, a * h**b * (2 * math.pi * 1e-3 / p)**c * q**d])
+    path = tmp_path / "helix_torque_fit.json"
+    path.write_text(json.dumps({"a": a, "b": b, "c": c, "d": d, "n_points": 8}))
     corr = swirl_correlation(path)
-    assert (corr.a, corr.b, corr.c, corr.d) == pytest.approx((a, b, c, d), rel=1e-6)
-    assert swirl_correlation(tmp_path / "missing.csv") == probe_correlation()
+    assert (corr.a, corr.b, corr.c, corr.d) == (a, b, c, d)
+    g = helix_preset("helix-3")
+    expected = a * g.rib_height**b * (2 * math.pi * g.radius / g.pitch) ** c * (2e-6) ** d
+    assert swirl_torque(g, 2e-6, corr) == pytest.approx(expected, rel=1e-12)
+    assert swirl_correlation(tmp_path / "missing.json") == probe_correlation()
+
+
+@pytest.mark.parametrize("content", ['{"a": 1, "b": 2, "c": 3}', "not json",
+                                     '{"a": 1, "b": NaN, "c": 1, "d": 1}',
+                                     '{"a": -1, "b": 1, "c": 1, "d": 1}', "[1, 2]"])
+def test_a_broken_fit_file_is_refused(tmp_path, content):
+    path = tmp_path / "fit.json"
+    path.write_text(content)
+    with pytest.raises(ParameterError, match="fit"):
+        read_fit_file(path)
+
+
+def test_the_shipped_fit_is_read_once_and_used_by_default():
+    stored = json.loads(shipped_fit_file().read_text())
+    corr = swirl_correlation()
+    assert (corr.a, corr.b, corr.c, corr.d) == (stored["a"], stored["b"], stored["c"],
+                                                stored["d"])
+    assert swirl_correlation() is corr          # cached: the file is not read again
+    assert "helix_torque_fit.json" in corr.source
+
+
+def test_helix_physics_loads_without_the_cfd_package():
+    """The physics module reads the shipped fit; it imports nothing from the CFD engine."""
+    code = ("import sys; from thrombosim import helix; "
+            "helix.swirl_torque(helix.helix_preset('helix-2'), 2e-6); "
+            "print(sorted(m for m in sys.modules if m.startswith('thrombosim.cfd')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"
+
+
+def test_torsion_ratio_is_torque_over_force_times_clot_radius():
+    """One meaning: T / (F r_clot); for the lumen-filling clot r_clot = R."""
+    g = helix_preset("helix-4")
+    force, r_clot = 0.25, 1.5e-3
+    t = engagement_torque(g, force, MU)
+    assert torsion_ratio(g, MU, radius=r_clot) == pytest.approx(t / (force * r_clot),
+                                                                rel=1e-12)
+    s = torque_summary(g, force, 2e-6, MU, clot_radius=r_clot)
+    assert s["torsion_ratio"] == pytest.approx(t / (force * r_clot), rel=1e-12)
+    assert s["engagement_torque_Nm"] == pytest.approx(t, rel=1e-12)
+    assert s["swirl_ratio"] == pytest.approx(s["swirl_torque_Nm"] / (force * r_clot))
+    corked = torque_summary(g, force, 0.0, MU)
+    assert corked["torsion_ratio"] == pytest.approx(t / (force * g.radius), rel=1e-12)
+    assert torque_summary(g, 0.0, 2e-6, MU)["swirl_ratio"] is None   # no NaN
+    with pytest.raises(ParameterError):
+        torsion_ratio(g, MU, radius=0.0)
+
+
+def test_impossible_geometry_names_the_field():
+    with pytest.raises(ParameterError, match="helix.rib_height") as err:
+        HelixGeometry(inner_diameter=1.5e-3, rib_height=0.8e-3)
+    assert "0.75 mm" in str(err.value)
+    with pytest.raises(ParameterError, match="helix.rib_width"):
+        HelixGeometry(pitch=5e-3, rib_width=3e-3, starts=2)

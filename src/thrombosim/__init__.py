@@ -5,23 +5,55 @@
 >>> result = thrombosim.simulate(case)
 >>> result.summary["max_elongation_mm"] > 0
 True
+
+The names below are imported on first use (PEP 562), so that ``import thrombosim`` and
+``thrombosim --version`` do not pay for numba, pint, scipy or xarray.
 """
 
-from thrombosim.case.casefile import Case, load_case, preset_names, with_overrides
-from thrombosim.errors import ExternalToolError, ParameterError, SolverError, StabilityError
-from thrombosim.simulation import SimulationResult, simulate
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "Case",
-    "ExternalToolError",
-    "ParameterError",
-    "SimulationResult",
-    "SolverError",
-    "StabilityError",
-    "load_case",
-    "preset_names",
-    "simulate",
-    "with_overrides",
-]
+_LAZY = {
+    "Case": "thrombosim.case.casefile",
+    "load_case": "thrombosim.case.casefile",
+    "preset_names": "thrombosim.case.casefile",
+    "with_overrides": "thrombosim.case.casefile",
+    "SimulationResult": "thrombosim.simulation",
+    "simulate": "thrombosim.simulation",
+    "ThrombosimError": "thrombosim.errors",
+    "ParameterError": "thrombosim.errors",
+    "SolverError": "thrombosim.errors",
+    "StabilityError": "thrombosim.errors",
+    "CostError": "thrombosim.errors",
+    "ExternalToolError": "thrombosim.errors",
+}
+
+__all__ = sorted(_LAZY)
+
+if TYPE_CHECKING:  # pragma: no cover
+    from thrombosim.case.casefile import Case, load_case, preset_names, with_overrides
+    from thrombosim.errors import (
+        CostError,
+        ExternalToolError,
+        ParameterError,
+        SolverError,
+        StabilityError,
+        ThrombosimError,
+    )
+    from thrombosim.simulation import SimulationResult, simulate
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'thrombosim' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(list(globals()) + list(_LAZY))

@@ -1,44 +1,38 @@
-"""Command line: ``thrombosim presets | show | run | reference``.
+"""Command line: ``thrombosim presets | show | run | reference | fig13`` and the engines.
 
-Bad input exits with code 2 and a one-paragraph message naming the field, the value and
-what is allowed (no traceback); a solver failure exits with code 3. Other commands
-(``fem``, ``compare``, ``cfd``, ...) register themselves through :data:`EXTENSIONS`.
+Every error the user can fix exits with code 2 and one paragraph naming the field, the
+value and what is allowed; a failed computation exits with 3, a missing or failing engine
+with 4; anything unexpected exits with 70, one line on stderr and the traceback saved to a
+file (never a raw traceback). Other commands (``circuit``, ``fem``, ``cfd``, ...) register
+themselves through :data:`EXTENSIONS`; their modules import only the standard library at
+start-up, so ``thrombosim --version`` stays fast.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import logging
+import os
 import sys
-from collections.abc import Callable, Sequence
+import tempfile
+import time
+import traceback
+from collections.abc import Sequence
 
 from thrombosim import __version__
-from thrombosim.case.casefile import parse_override
-from thrombosim.errors import ExternalToolError, ParameterError, SolverError, StabilityError
+from thrombosim.cli_common import (
+    add_case_arguments,
+    add_output_arguments,
+    case_inputs,
+    dumps,
+    load_case_from_args,
+    progress_bar,
+)
+from thrombosim.errors import EXIT_CODES_HELP, EXIT_INTERNAL, ThrombosimError
 
-# modules whose ``add_parsers(subparsers)`` add commands; optional ones that cannot be
-# imported (a missing extra) are skipped
+# modules whose ``add_parsers(subparsers)`` add commands
 EXTENSIONS: list[str] = ["thrombosim.suction.cli", "thrombosim.fem.cli", "thrombosim.cfd.cli"]
-
-
-def _add_case_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("case", nargs="?", help="case file (.toml)")
-    p.add_argument("--preset", help="built-in case (see `thrombosim presets`)")
-    p.add_argument("--set", dest="overrides", action="append", default=[],
-                   metavar="SECTION.KEY=VALUE",
-                   help='override a field, e.g. --set suction.pressure="60 kPa"')
-
-
-def load_case_from_args(args: argparse.Namespace):
-    """The case named by ``case`` / ``--preset`` with the ``--set`` overrides."""
-    from thrombosim.case.casefile import load_case
-
-    if bool(args.case) == bool(args.preset):
-        raise ParameterError("case", args.case or args.preset,
-                             "exactly one of a case file or --preset NAME")
-    return load_case(args.preset or args.case, args.overrides)
 
 
 def cmd_presets(args: argparse.Namespace) -> int:
@@ -52,12 +46,12 @@ def cmd_presets(args: argparse.Namespace) -> int:
 
 
 def cmd_show(args: argparse.Namespace) -> int:
-    from thrombosim.model.chain import derived_quantities
+    from thrombosim.output.derived import derived_quantities
 
     case = load_case_from_args(args)
     if args.json:
         rows = {label: value for label, value, _ in derived_quantities(case)}
-        print(json.dumps({"case": case.to_dict(), "derived": rows}, indent=2))
+        print(dumps({"case": case.to_dict(), "derived": rows}))
         return 0
     print(f"# case {case.name}")
     if case.description:
@@ -69,35 +63,23 @@ def cmd_show(args: argparse.Namespace) -> int:
     return 0
 
 
-def _progress_bar() -> tuple[Callable[[float], None], Callable[[], None]]:
-    from tqdm import tqdm
-
-    bar = tqdm(total=100, unit="%", delay=1.0, file=sys.stderr, leave=False,
-               bar_format="{l_bar}{bar}| {elapsed}<{remaining}")
-    state = {"last": 0}
-
-    def update(fraction: float) -> None:
-        pct = int(100 * fraction)
-        if pct > state["last"]:
-            bar.update(pct - state["last"])
-            state["last"] = pct
-
-    return update, bar.close
-
-
 def cmd_run(args: argparse.Namespace) -> int:
     from thrombosim.output.files import write_results
+    from thrombosim.output.policy import check_output_dir
     from thrombosim.simulation import simulate
 
     case = load_case_from_args(args)
-    update, close = _progress_bar()
+    if args.output:  # refuse a bad output location before computing anything
+        check_output_dir(args.output, "run", args.overwrite, case_inputs(case, args))
+    update, close = progress_bar()
     try:
         result = simulate(case, progress=update)
     finally:
         close()
     s = result.summary
     if args.output:
-        write_results(result, args.output, figures=not args.no_figures)
+        write_results(result, args.output, figures=not args.no_figures,
+                      overwrite=args.overwrite, inputs=case_inputs(case, args))
     print(f"{case.name}: {s['status']}, solver {s['solver']}, step {s['time_step_s']:.3g} s "
           f"(stable limit {s['stable_time_step_s']:.3g} s), {s['steps_taken']} steps")
     sf = "inf" if s["safety_factor"] is None else f"{s['safety_factor']:.3g}"
@@ -124,15 +106,18 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_fig13(args: argparse.Namespace) -> int:
+    from thrombosim.case.casefile import parse_override
+    from thrombosim.output.policy import check_output_dir
     from thrombosim.sweep import HELIX_ORDER, figure13, write_figure13
 
     overrides = dict(parse_override(o) for o in args.overrides)
-    update, close = _progress_bar()
+    check_output_dir(args.output, "fig13", args.overwrite)
+    update, close = progress_bar()
     try:
         rows = figure13(args.presets, HELIX_ORDER, overrides, progress=update)
     finally:
         close()
-    write_figure13(rows, args.output)
+    write_figure13(rows, args.output, overwrite=args.overwrite)
     width = max(len(r["helix"]) for r in rows)
     for preset in dict.fromkeys(r["preset"] for r in rows):
         print(f"{preset}: max von Mises stress [kPa] by tip (torsion ratio T/(F r))")
@@ -158,41 +143,51 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="thrombosim",
         description="Simulate a blood clot under aspiration: extraction, elongation, stress, "
-                    "fragmentation risk.")
+                    "fragmentation risk.", epilog=EXIT_CODES_HELP)
     parser.add_argument("--version", action="version", version=f"thrombosim {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="log details")
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("presets", help="list the built-in cases").set_defaults(func=cmd_presets)
     p = sub.add_parser("show", help="print a case with its derived quantities")
-    _add_case_arguments(p)
+    add_case_arguments(p)
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=cmd_show)
-    p = sub.add_parser("run", help="simulate a case and write results")
-    _add_case_arguments(p)
-    p.add_argument("-o", "--output", help="folder for results.nc, results.csv, summary.json, "
-                                          "case.toml and figures")
+    p = sub.add_parser("run", help="simulate a case and write results", epilog=EXIT_CODES_HELP)
+    add_case_arguments(p)
+    add_output_arguments(p, what="folder for results.nc, results.csv, timeseries.csv, "
+                                 "summary.json, case.toml and figures")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.set_defaults(func=cmd_run)
     sub.add_parser("reference", help="print the case-file reference (Markdown)"
                    ).set_defaults(func=cmd_reference)
     p = sub.add_parser("fig13", help="the paper's Figure 13: max stress of the 10 and 30 mm "
                                      "clots for each helical tip (CSV and bar chart)")
-    p.add_argument("-o", "--output", default="figure13", help="output folder")
+    add_output_arguments(p, default="figure13")
     p.add_argument("--presets", nargs="+", default=["paper-10mm", "paper-30mm"])
     p.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="SECTION.KEY=VALUE", help="override a field of every case")
     p.set_defaults(func=cmd_fig13)
-    for name in EXTENSIONS:
-        try:
-            module = importlib.import_module(name)
-        except ImportError:
-            continue
-        module.add_parsers(sub)
+    for name in EXTENSIONS:  # a broken command module is a bug: let it fail loudly
+        importlib.import_module(name).add_parsers(sub)
     return parser
 
 
+def _save_traceback(exc: BaseException) -> str:
+    """Write the traceback of an unexpected error to a file; returns its path."""
+    fd, path = tempfile.mkstemp(prefix="thrombosim-crash-", suffix=".txt")
+    with os.fdopen(fd, "w") as fh:
+        fh.write(f"thrombosim {__version__}, {time.strftime('%Y-%m-%d %H:%M:%S')}\n")
+        fh.write("command: " + " ".join(sys.argv) + "\n\n")
+        fh.write("".join(traceback.format_exception(exc)))
+    return path
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``thrombosim`` command; returns the exit code."""
+    """Entry point of the ``thrombosim`` command; returns the exit code.
+
+    Exit codes: 0 success, 2 bad input, 3 solver failure or no convergence, 4 external
+    engine missing or failed, 70 internal error (traceback saved to a file).
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.ERROR,
@@ -200,15 +195,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     func = getattr(args, "func", None) or args.handler
     try:
         return int(func(args) or 0)
-    except (ParameterError, StabilityError) as exc:
-        print(f"thrombosim: error: {exc}", file=sys.stderr)
+    except ThrombosimError as exc:
+        label = "solver failed" if exc.exit_code == 3 else "error"
+        print(f"thrombosim: {label}: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except BrokenPipeError:  # output piped into a program that stopped reading (| head)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
+    except KeyboardInterrupt:
+        print("thrombosim: interrupted", file=sys.stderr)
+        return 130
+    except MemoryError:
+        print("thrombosim: error: out of memory; use fewer slices, a coarser "
+              "solver.output_step or a shorter solver.duration", file=sys.stderr)
         return 2
-    except ExternalToolError as exc:
-        print(f"thrombosim: error: {exc}", file=sys.stderr)
-        return 4
-    except SolverError as exc:
-        print(f"thrombosim: solver failed: {exc}", file=sys.stderr)
-        return 3
+    except Exception as exc:  # noqa: BLE001 - the last line of defence
+        path = _save_traceback(exc)
+        print(f"thrombosim: internal error: {type(exc).__name__}: {exc} (traceback saved to "
+              f"{path}; please report it)", file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":  # pragma: no cover

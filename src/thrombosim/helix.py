@@ -8,11 +8,11 @@ Two mechanisms give the clot a torque T beside the axial suction force F:
 1. **Mechanical engagement** (:func:`engagement_torque`), once the clot is corked into the
    ribbed tip: the soft clot conforms to the rib and is driven along it like a nut along a
    fixed screw. It scales with F, so it defines a geometric traction-torsion ratio
-   T / (F r) (:func:`torsion_ratio`), the input of the core's clot model.
+   T / (F r_clot) (:func:`torsion_ratio`), the input of the core's clot model.
 2. **Fluid swirl** (:func:`swirl_torque`) while blood flows through the tip: the angular
-   momentum flux the rib gives the flow, from a power-law correlation calibrated on the
-   project's CFD. It is ~1e-4 of F r at clinical flows: negligible against (1) once
-   corked, and zero when the flow stops.
+   momentum flux the rib gives the flow, from a power-law correlation fitted to the tip
+   CFD (:func:`swirl_correlation` reads the shipped fit). It is ~1e-4 of F r at clinical
+   flows: negligible against (1) once corked, and zero when the flow stops.
 
 Presets (:data:`HELIX_PRESETS`, :func:`helix_preset`): ``straight`` and ``helix-1`` ..
 ``helix-5``, from mostly traction to the most torsion a rib can give.
@@ -20,6 +20,8 @@ Presets (:data:`HELIX_PRESETS`, :func:`helix_preset`): ``straight`` and ``helix-
 
 from __future__ import annotations
 
+import functools
+import json
 import logging
 import math
 from collections.abc import Mapping
@@ -45,8 +47,8 @@ class HelixGeometry(Section):
     rib_height : float
         Radial height of the rib; 0 for a straight tip [m].
     pitch : float
-        Axial advance of one start per turn, the lead [m]; with n starts, adjacent ribs
-        are pitch / n apart.
+        Axial advance of one start per turn [m]; with n starts,
+        adjacent ribs are pitch / n apart.
     rib_width : float
         Axial width of the rib [m].
     starts : int
@@ -64,11 +66,12 @@ class HelixGeometry(Section):
 
     def __post_init__(self) -> None:
         if self.rib_height >= 0.5 * self.inner_diameter:
-            raise ParameterError("helix.rib_height", self.rib_height * 1e3,
-                                 f"< half the inner diameter ({self.inner_diameter * 5e2:g} mm)")
+            raise ParameterError("helix.rib_height", f"{self.rib_height * 1e3:.6g} mm",
+                                 f"< half the inner diameter ({self.inner_diameter * 5e2:.6g} "
+                                 "mm)", hint="the rib would close the lumen")
         if self.starts * self.rib_width >= self.pitch and self.rib_height > 0:
-            raise ParameterError("helix.rib_width", self.rib_width * 1e3,
-                                 f"< pitch / starts = {self.pitch / self.starts * 1e3:g} mm",
+            raise ParameterError("helix.rib_width", f"{self.rib_width * 1e3:.6g} mm",
+                                 f"< pitch / starts = {self.pitch / self.starts * 1e3:.6g} mm",
                                  hint="ribs would overlap")
 
     @property
@@ -80,7 +83,7 @@ class HelixGeometry(Section):
     def helix_angle(self) -> float:
         """Lead angle of the rib at the lumen wall, from the cross-section plane [rad].
 
-        tan(angle) = P / (pi d): ``pitch`` is the lead, the advance of one start per turn.
+        tan(angle) = P / (pi d), with ``pitch`` the advance of one start per turn.
         """
         if self.rib_height == 0:
             return math.pi / 2
@@ -115,7 +118,7 @@ def helix_preset(name: str) -> HelixGeometry:
 
 
 # ---------------------------------------------------------- mechanical engagement
-#: Default clot-rib friction coefficient: clot on plastic 0.1-0.2 (PHYSICS.md 8).
+#: Default clot-rib friction coefficient: clot on plastic 0.1-0.2.
 RIB_FRICTION = 0.15
 
 
@@ -131,7 +134,7 @@ def engaged_fraction(geometry: HelixGeometry) -> float:
 def rib_coverage(geometry: HelixGeometry) -> float:
     """Fraction of the circumference the ribbed section intercepts, min(1, n l_rib / P) [-].
 
-    Each start advances P per turn (``pitch`` is the lead), so over the ribbed length it
+    Each start advances P per turn (``pitch``), so over the ribbed length it
     spans an angle 2 pi l_rib / P; the n starts together span n times that. A ribbed
     section shorter than that leaves part of the threaded annulus free to slide past it.
     """
@@ -143,8 +146,8 @@ def rib_coverage(geometry: HelixGeometry) -> float:
 def mean_lead_angle(geometry: HelixGeometry) -> float:
     """Lead angle of the rib at the mean radius of the threaded annulus [rad].
 
-    tan(lambda_m) = P / (2 pi r_m), r_m = R - h/2, with P the lead (``pitch``: the advance
-    of one start per turn), measured from the cross-section plane (Shigley's lead angle);
+    tan(lambda_m) = P / (2 pi r_m), r_m = R - h/2, with P = ``pitch`` (the advance of one
+    start per turn), measured from the cross-section plane (Shigley's lead angle);
     pi/2 for a straight tip.
     """
     if geometry.rib_height == 0:
@@ -229,7 +232,11 @@ def engagement_torque(geometry: HelixGeometry, axial_force: float,
 
 def torsion_ratio(geometry: HelixGeometry, friction: float = RIB_FRICTION,
                   radius: float | None = None) -> float:
-    """Traction-torsion ratio T / (F r) of the mechanical engagement [-].
+    """Traction-torsion ratio T / (F r_clot) of the mechanical engagement [-].
+
+    The one meaning of ``torsion_ratio`` in thrombosim (the case field
+    ``suction.torsion_ratio`` is the same quantity): the torque on the clot face over the
+    axial force times the clot radius.
 
     Parameters
     ----------
@@ -238,19 +245,19 @@ def torsion_ratio(geometry: HelixGeometry, friction: float = RIB_FRICTION,
     friction : float
         Clot-rib friction coefficient [-].
     radius : float or None
-        The r of the ratio [m]; default the lumen radius R (the loaded clot face inside the
-        catheter). Pass the clot radius if the stress model defines T / (F r) with it.
+        Clot radius r_clot [m]; default the lumen radius R, i.e. a clot corked into the
+        catheter, whose loaded face fills the lumen.
 
     Returns
     -------
     float
-        c eta (r_m / r) cos(lam) (sin(lam) - mu cos(lam)), independent of F; 0 for a
-        straight tip. Bounded by ~0.26 R / r (mu = 0.15; 0.30 without friction) whatever
-        the rib: the product eta r_m / R peaks at 0.59 for h = 2R/3.
+        c eta (r_m / r_clot) cos(lam) (sin(lam) - mu cos(lam)), independent of F; 0 for a
+        straight tip. Bounded by ~0.26 R / r_clot (mu = 0.15; 0.30 without friction)
+        whatever the rib: the product eta r_m / R peaks at 0.59 for h = 2R/3.
     """
     r = geometry.radius if radius is None else radius
-    if r <= 0:
-        raise ParameterError("radius", radius, "> 0 m")
+    if not r > 0 or not math.isfinite(r):
+        raise ParameterError("radius", radius, "> 0 m (the clot radius)")
     return engagement_torque(geometry, 1.0, friction) / r
 
 
@@ -276,18 +283,39 @@ class SwirlCorrelation:
     source: str
 
     def torque(self, rib_height: float, pitch: float, radius: float, flow_rate: float) -> float:
-        """J [N m] for h [m], P [m], R [m], Q [m^3/s] (0 for h = 0 or Q = 0)."""
+        """J [N m] for h [m], P [m], R [m], Q [m^3/s] (0 for h = 0 or Q = 0).
+
+        Parameters
+        ----------
+        rib_height : float
+            Rib height h [m].
+        pitch : float
+            Advance of one start per turn P [m].
+        radius : float
+            Lumen radius R [m].
+        flow_rate : float
+            Flow through the tip Q [m^3/s].
+
+        Returns
+        -------
+        float
+            The angular momentum flux J the rib gives the flow [N m].
+        """
         if rib_height == 0 or flow_rate == 0:
             return 0.0
         return (self.a * rib_height**self.b * (2.0 * math.pi * radius / pitch) ** self.c
                 * abs(flow_rate) ** self.d)
 
 
-#: The first CFD probe of the issue: 2 mm tube, 0.3 mm wide single-start rib, 2 mL/s,
-#: h = 0.15 mm, P = 5 mm -> J ~ 30 nN m, growing as h^1.8 (2 pi R/P)^0.7 Q^2.25.
+#: The first CFD probe: 2 mm tube, 0.3 mm wide single-start rib, 2 mL/s, h = 0.15 mm,
+#: P = 5 mm -> J ~ 30 nN m, growing as h^1.8 (2 pi R/P)^0.7 Q^2.25. The fallback when no
+#: fit file is available.
 PROBE_POINT = MappingProxyType({"rib_height": 0.15e-3, "pitch": 5e-3, "radius": 1e-3,
                                 "rib_width": 0.3e-3, "flow_rate": 2e-6, "torque": 30e-9})
 PROBE_EXPONENTS = (1.8, 0.7, 2.25)
+
+#: Name of the fit file written by ``thrombosim cfd-sweep`` and shipped in the package.
+FIT_FILE_NAME = "helix_torque_fit.json"
 
 
 def probe_correlation() -> SwirlCorrelation:
@@ -296,33 +324,71 @@ def probe_correlation() -> SwirlCorrelation:
     p = PROBE_POINT
     a = p["torque"] / (p["rib_height"] ** b * (2 * math.pi * p["radius"] / p["pitch"]) ** c
                        * p["flow_rate"] ** d)
-    return SwirlCorrelation(a, b, c, d, "CFD probe point (issue 3): 30 nN m at h = 0.15 mm, "
+    return SwirlCorrelation(a, b, c, d, "CFD probe point: 30 nN m at h = 0.15 mm, "
                             "P = 5 mm, R = 1 mm, Q = 2 mL/s")
 
 
-def calibration_table() -> Path:
-    """Where the CFD calibration table is shipped (may not exist yet)."""
-    return Path(__file__).parent / "data" / "cfd" / "helix_torque_table.csv"
+def shipped_fit_file() -> Path:
+    """Where the fitted swirl correlation is shipped (``data/cfd/helix_torque_fit.json``)."""
+    return Path(__file__).parent / "data" / "cfd" / FIT_FILE_NAME
 
 
-def swirl_correlation(table: str | Path | None = None) -> SwirlCorrelation:
-    """The swirl-torque correlation: fitted to the CFD table if present, else the probe.
+def read_fit_file(path: str | Path) -> SwirlCorrelation:
+    """The swirl correlation stored in a fit file of ``thrombosim cfd-sweep``.
 
     Parameters
     ----------
-    table : path or None
-        Calibration table written by ``thrombosim cfd-sweep``
-        (:mod:`thrombosim.cfd.sweep`); default :func:`calibration_table`.
-    """
-    path = Path(table) if table is not None else calibration_table()
-    if not path.is_file():
-        return probe_correlation()
-    from thrombosim.cfd.sweep import fit_torque_correlation, read_table
+    path : path
+        A ``helix_torque_fit.json`` (keys ``a``, ``b``, ``c``, ``d`` in SI).
 
-    fit = fit_torque_correlation(read_table(path))
-    log.info("swirl torque correlation from %s (%d points, rms misfit %.1f %%)", path,
-             fit.n_points, 100 * fit.rms_misfit)
-    return fit.correlation(f"CFD table {path.name}")
+    Raises
+    ------
+    ParameterError
+        If the file cannot be read or a coefficient is missing or not finite.
+    """
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise ParameterError("swirl fit file", path.name, "a JSON fit written by "
+                             "thrombosim cfd-sweep", hint=str(exc)) from None
+    coef = []
+    for key in ("a", "b", "c", "d"):
+        value = data.get(key) if isinstance(data, dict) else None
+        if isinstance(value, bool) or not isinstance(value, int | float) \
+                or not math.isfinite(value):
+            raise ParameterError(f"swirl fit file {path.name}: {key}", value, "a finite number")
+        coef.append(float(value))
+    if coef[0] <= 0:
+        raise ParameterError(f"swirl fit file {path.name}: a", coef[0], "> 0")
+    n = data.get("n_points", "?")
+    return SwirlCorrelation(*coef, source=f"CFD fit {path.name} ({n} points)")
+
+
+@functools.lru_cache(maxsize=8)
+def _cached_fit(path: str) -> SwirlCorrelation:
+    return read_fit_file(path)
+
+
+def swirl_correlation(fit_file: str | Path | None = None) -> SwirlCorrelation:
+    """The swirl-torque correlation: the shipped CFD fit, or the probe if it is absent.
+
+    Parameters
+    ----------
+    fit_file : path or None
+        A fit file written by ``thrombosim cfd-sweep``; default :func:`shipped_fit_file`.
+        A file that does not exist gives :func:`probe_correlation`.
+
+    Notes
+    -----
+    The file is read once and cached; no fitting happens here (the fit is made by the CFD
+    sweep, which ships its result).
+    """
+    path = Path(fit_file) if fit_file is not None else shipped_fit_file()
+    if not path.is_file():
+        log.info("no swirl fit at %s: using the probe correlation", path.name)
+        return probe_correlation()
+    return _cached_fit(str(path.resolve()))
 
 
 def swirl_torque(geometry: HelixGeometry, flow_rate: float,
@@ -352,15 +418,38 @@ def swirl_torque(geometry: HelixGeometry, flow_rate: float,
 
 
 def torque_summary(geometry: HelixGeometry, axial_force: float, flow_rate: float = 0.0,
-                   friction: float = RIB_FRICTION) -> dict[str, float]:
-    """Both torques and the ratios for one load state, in SI [N m] and [-]."""
+                   friction: float = RIB_FRICTION,
+                   clot_radius: float | None = None) -> dict[str, float | None]:
+    """Both torques and the ratios for one load state, in SI [N m] and [-].
+
+    Parameters
+    ----------
+    geometry : HelixGeometry
+        Rib geometry.
+    axial_force : float
+        Axial suction force on the clot F [N].
+    flow_rate : float
+        Flow through the tip for the swirl torque [m^3/s].
+    friction : float
+        Clot-rib friction coefficient [-].
+    clot_radius : float or None
+        r_clot of the ratios [m]; default the lumen radius (a corked clot).
+
+    Returns
+    -------
+    dict
+        ``lead_angle_deg``, ``engagement_torque_Nm``, ``swirl_torque_Nm``,
+        ``torsion_ratio`` = T_engagement / (F r_clot) and ``swirl_ratio`` =
+        J / (F r_clot) (``None`` when F = 0).
+    """
     t_eng = engagement_torque(geometry, axial_force, friction)
     t_swirl = swirl_torque(geometry, flow_rate)
-    fr = axial_force * geometry.radius
+    r = geometry.radius if clot_radius is None else clot_radius
+    fr = axial_force * r
     return {
         "lead_angle_deg": math.degrees(mean_lead_angle(geometry)),
         "engagement_torque_Nm": t_eng,
         "swirl_torque_Nm": t_swirl,
-        "torsion_ratio": torsion_ratio(geometry, friction),
-        "swirl_ratio": t_swirl / fr if fr > 0 else math.nan,
+        "torsion_ratio": torsion_ratio(geometry, friction, r),
+        "swirl_ratio": t_swirl / fr if fr > 0 and math.isfinite(fr) else None,
     }

@@ -20,7 +20,7 @@ from thrombosim.model.materials import PAPER_SPRING_WARNING, PAPER_TABLE, TABLE
 from thrombosim.model.risk import HIGH_STRESS, FragmentationAssessment, assess_fragmentation
 from thrombosim.model.stress import slice_stresses
 from thrombosim.solvers import SolverOutput, get_solver
-from thrombosim.solvers.base import ProgressCallback
+from thrombosim.solvers.base import ProgressCallback, SolverOptions
 
 logger = logging.getLogger(__name__)
 
@@ -126,7 +126,8 @@ def simulate(case: Case, progress: ProgressCallback | None = None) -> Simulation
         The integration failed; nothing is returned.
     """
     model = build_chain(case)
-    output = get_solver(case.solver.method).solve(model, case, progress)
+    output = get_solver(case.solver.method).solve(model, SolverOptions.from_case(case),
+                                                  progress)
     fields = slice_fields(model, case, output)
     frag = assess_fragmentation(output.time, fields["von_mises_stress"], fields["strain"],
                                 case.failure.stress_limit, case.failure.strain_limit)
@@ -235,10 +236,22 @@ def slice_fields(model: ChainModel, case: Case, out: SolverOutput) -> dict[str, 
 def _physics_warnings(case: Case, model: ChainModel, out: SolverOutput,
                       f: dict[str, np.ndarray]) -> list[str]:
     w = []
+    circuit = model.circuit
+    if circuit is not None and circuit.tip.closing_time > 0:
+        w.append(f"circuit.tip.closing_time = {circuit.tip.closing_time:g} s is not applied "
+                 "in the coupled clot run: the tip corks at once at suction.contact_time "
+                 "(`thrombosim circuit` models the closure)")
+    if circuit is not None and f["suction_pressure"].size:
+        s_cav = circuit.blood.cavitation_suction
+        peak = float(np.max(f["suction_pressure"]))
+        if peak > s_cav:
+            w.append(f"the coupled face suction reaches {peak / 1e3:.4g} kPa, beyond the "
+                     f"cavitation limit {s_cav / 1e3:.4g} kPa that `thrombosim circuit` "
+                     "applies; the coupled run does not model the vapour cavity")
     vm = float(np.max(f["von_mises_stress"])) if f["von_mises_stress"].size else 0.0
     if vm >= HIGH_STRESS:
         w.append(f"von Mises stress reaches {vm / 1e3:.4g} kPa: real clots break at tens of "
-                 "kPa in tension (PHYSICS.md 5), so the paper's 0.4 MPa limit is likely "
+                 "kPa in tension, so the paper's 0.4 MPa limit is likely "
                  "optimistic; check failure.stress_limit")
     if case.suction.profile == "ramp" and case.suction.rise_time > case.solver.duration:
         w.append(f"the ramp (rise time {case.suction.rise_time:g} s) does not reach the full "
@@ -284,7 +297,7 @@ def to_dataset(result: SimulationResult):
     }
     attrs = {
         "title": f"thrombosim results: {case.name}",
-        "solver": out.method, "status": out.status,
+        "solver": out.method, "status": str(getattr(out.status, "value", out.status)),
         "time_step_s": out.time_step, "stable_time_step_s": out.stable_time_step,
         "steps_taken": out.steps_taken,
         "extracted": int(out.status == "extracted"),
@@ -309,7 +322,7 @@ def make_summary(result: SimulationResult) -> dict:
     # the clot slides once its distal face has moved 1e-4 of a slice (the implicit solvers'
     # penalty stick lets a held face move elastically by ~1e-6 of a slice)
     moving = np.flatnonzero(out.u[:, -1] > 1e-4 * model.slice_length) \
-        if case.contact.model != "bonded" else np.array([], dtype=int)
+        if model.can_slide else np.array([], dtype=int)
     frag = result.fragmentation
     extra = {}
     if out.circuit is not None:
@@ -323,7 +336,7 @@ def make_summary(result: SimulationResult) -> dict:
     return {
         "case": case.name,
         "solver": out.method,
-        "status": out.status,
+        "status": str(getattr(out.status, "value", out.status)),
         "slices": model.n_slices,
         "max_von_mises_stress_kPa": _kpa(vm.max()),
         "max_von_mises_slice": int(i_s) + 1,
@@ -337,8 +350,8 @@ def make_summary(result: SimulationResult) -> dict:
         "max_twist_deg": float(np.degrees(np.max(np.abs(f["clot_twist"])))),
         "final_displacement_mm": float(out.u[-1, 0]) * 1e3,
         "contact_pressure_kPa": _kpa(model.contact_pressure),
-        "resistive_force_N": res_static if case.contact.model != "bonded" else None,
-        "kinetic_resistive_force_N": res_kinetic if case.contact.model != "bonded" else None,
+        "resistive_force_N": res_static if model.can_slide else None,
+        "kinetic_resistive_force_N": res_kinetic if model.can_slide else None,
         "peak_suction_force_N": float(np.max(f["load_force"])),
         "peak_suction_pressure_kPa": _kpa(np.max(f["suction_pressure"])),
         "peak_torque_N_mm": float(np.max(f["load_torque"])) * 1e3,

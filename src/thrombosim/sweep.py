@@ -72,12 +72,15 @@ def figure13(presets: Sequence[str] = ("paper-10mm", "paper-30mm"),
     return rows
 
 
-def write_figure13(rows: list[dict], outdir: str | Path) -> Path:
-    """``figure13.csv`` and ``figure13.png`` (grouped bars) into ``outdir``, atomically."""
-    from thrombosim.output.files import atomic_directory
+def write_figure13(rows: list[dict], outdir: str | Path, overwrite: bool = False) -> Path:
+    """``figure13.csv`` and ``figure13.png`` (grouped bars) into ``outdir``, atomically.
+
+    The policy of :mod:`thrombosim.output.policy` applies (command ``fig13``).
+    """
+    from thrombosim.output.policy import atomic_output_dir
 
     outdir = Path(outdir)
-    with atomic_directory(outdir) as tmp:
+    with atomic_output_dir(outdir, "fig13", overwrite) as tmp:
         with open(tmp / "figure13.csv", "w", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=FIGURE13_COLUMNS)
             writer.writeheader()

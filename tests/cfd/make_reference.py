@@ -13,7 +13,6 @@ coarse case. ``--reanalyse`` redoes only that analysis on the stored levels.
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import tempfile
@@ -24,7 +23,9 @@ sys.path.insert(0, str(HERE))
 
 from cfd_common import REFERENCE_HELIX  # noqa: E402
 
-from thrombosim.cfd import CfdSetup, run_tip_cfd  # noqa: E402
+from thrombosim.cfd.options import CfdSetup  # noqa: E402
+from thrombosim.cfd.pipeline import run_tip_cfd  # noqa: E402
+from thrombosim.cli_common import dumps  # noqa: E402
 from thrombosim.helix import HelixGeometry  # noqa: E402
 
 KEYS = ("cells", "iterations", "solver_runtime_s", "pressure_drop_Pa", "axial_force_N",
@@ -81,6 +82,8 @@ def analyse(levels: dict[str, dict]) -> dict[str, float | str]:
 def main() -> None:
     target = HERE / "data" / "helix_reference.json"
     if "--reanalyse" in sys.argv:   # recompute the analysis of the stored levels only
+        import json
+
         levels = json.loads(target.read_text())["levels"]
     else:
         geom = HelixGeometry(**REFERENCE_HELIX)
@@ -93,7 +96,7 @@ def main() -> None:
                 print(level, levels[level], flush=True)
     out = {"command": "python tests/cfd/make_reference.py", "geometry": REFERENCE_HELIX,
            "flow_rate_m3s": CfdSetup().flow_rate, "levels": levels, **analyse(levels)}
-    target.write_text(json.dumps(out, indent=2) + "\n")
+    target.write_text(dumps(out) + "\n")
 
 
 if __name__ == "__main__":

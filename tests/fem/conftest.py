@@ -1,6 +1,14 @@
-"""Shared fixtures of the FEM tests: small meshes and models (SI units)."""
+"""Shared fixtures of the FEM tests: small meshes and models (SI units).
+
+Tests marked ``fem`` run the engines and are skipped, with the reason, when CalculiX
+(``ccx``), gmsh or meshio is missing.
+"""
 
 from __future__ import annotations
+
+import importlib.util
+import shutil
+from pathlib import Path
 
 import pytest
 
@@ -9,6 +17,25 @@ from thrombosim.fem.model import FemModel, HyperelasticMaterial, MaterialZone
 
 #: The paper's Mooney-Rivlin constants read as kPa [Pa].
 C10, C01 = 4.0e3, 2.5e3
+
+
+def missing_engines() -> list[str]:
+    """The FEM engines that are not installed (empty when all are)."""
+    missing = [] if shutil.which("ccx") else ["CalculiX (ccx)"]
+    missing += [m for m in ("gmsh", "meshio") if importlib.util.find_spec(m) is None]
+    return missing
+
+
+def pytest_collection_modifyitems(config, items):
+    """Skip the ``fem``-marked tests, naming what is missing, unless every engine is there."""
+    missing = missing_engines()
+    if not missing:
+        return
+    skip = pytest.mark.skip(reason="FEM engines not installed: " + ", ".join(missing))
+    here = Path(__file__).parent
+    for item in items:
+        if here in item.path.parents and item.get_closest_marker("fem") is not None:
+            item.add_marker(skip)
 
 
 @pytest.fixture(scope="session")
@@ -20,7 +47,7 @@ def geometry():
 
 @pytest.fixture(scope="session")
 def coarse_mesh(geometry):
-    """Coarse straight-sided mesh of the clot (~900 nodes)."""
+    """Coarse straight-sided mesh of the clot (1 mm elements)."""
     return build_mesh(geometry, 1.0e-3, curved=False)
 
 

@@ -1,6 +1,6 @@
 """CalculiX runs of the bonded stage: analytic small-load checks and the chain model.
 
-Analytic reference (PHYSICS.md 7, issue 4): a bar of free length L_free under an axial force
+Analytic reference: a bar of free length L_free under an axial force
 F stretches F L_free / (E A) at small load, with E = 6 (C10 + C01) for a Mooney-Rivlin
 solid in the incompressible limit (here nu = 0.49, for which the small-strain modulus
 2 mu (1 + nu) is 0.7 % lower).
@@ -9,7 +9,6 @@ solid in the incompressible limit (here nu = 0.49, for which the small-strain mo
 from __future__ import annotations
 
 import math
-import shutil
 from dataclasses import replace
 
 import numpy as np
@@ -19,8 +18,7 @@ from scipy.optimize import brentq
 from thrombosim.fem.options import FemSetup
 from thrombosim.fem.pipeline import run_fem
 
-pytestmark = [pytest.mark.fem,
-              pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX not installed")]
+pytestmark = pytest.mark.fem  # skipped without ccx, gmsh or meshio (conftest)
 
 C10, C01 = 4.0e3, 2.5e3
 

@@ -2,21 +2,15 @@
 
 from __future__ import annotations
 
-import shutil
-
 import pytest
 
 import thrombosim.fem.pipeline as pipeline
-from thrombosim.errors import ExternalToolError
+from thrombosim.errors import ExternalToolError, OutputPathError
 from thrombosim.fem.options import FemSetup
 from thrombosim.fem.runner import find_ccx, run_ccx
 
-_has_ccx = pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX not installed")
-
-
-def needs_ccx(test):
-    """Mark a test that runs CalculiX (fem marker, skipped without ccx)."""
-    return pytest.mark.fem(_has_ccx(test))
+#: runs CalculiX: skipped without ccx, gmsh or meshio (conftest)
+needs_ccx = pytest.mark.fem
 
 
 def test_missing_ccx_names_the_package(monkeypatch, tmp_path):
@@ -55,8 +49,17 @@ def test_failed_run_leaves_no_result_folder(tmp_path, monkeypatch, mr_model):
     assert list(tmp_path.iterdir()) == []  # the temporary sibling is gone too
 
 
-def test_existing_output_folder_is_kept(tmp_path, mr_model):
+def test_existing_output_folder_is_kept(tmp_path, mr_model, monkeypatch):
+    def no_meshing(*args, **kwargs):
+        raise AssertionError("meshed before the output folder was checked")
+
+    monkeypatch.setattr(pipeline, "build_mesh", no_meshing)
     out = tmp_path / "fem"
     out.mkdir()
-    with pytest.raises(FileExistsError):
+    (out / "notes.txt").write_bytes(b"mine")
+    with pytest.raises(OutputPathError, match="thrombosim did not write"):
         pipeline.run_fem(None, FemSetup(), out, model=mr_model)
+    with pytest.raises(OutputPathError):
+        pipeline.run_fem(None, FemSetup(), out, overwrite=True, model=mr_model)
+    assert [p.name for p in out.iterdir()] == ["notes.txt"]
+    assert (out / "notes.txt").read_bytes() == b"mine"

@@ -144,20 +144,23 @@ def test_state_space_interface():
     assert circuit.face_force(y[0]) * v == pytest.approx(y[0] * q)
 
 
-def test_discrete_state_space_matches_simulation_for_constant_inputs():
-    circuit = make_circuit("syringe-60ml", "catheter-0.054in", None)
-    circuit = Circuit(source=Source.from_mapping({"kind": "syringe", "pressure": "-91.6 kPa",
-                                                  "volume": "60 mL"}),
-                      lines=circuit.lines, tip=circuit.tip, blood=circuit.blood)
-    dt = 1e-3
-    ad, bd, c, d = circuit.discrete_state_space(dt, corked=False)
-    t = np.arange(0.0, 0.5 + dt / 2, dt)
-    u = np.array([circuit.source.suction, 0.0])
-    x = circuit.initial_state()
-    for _ in t[1:]:
-        x = ad @ x + bd @ u
+def test_simulation_matches_an_independent_ode_integration():
+    """The exact steps against scipy's adaptive Radau integration of the same state space."""
+    from scipy.integrate import solve_ivp
+
+    base = make_circuit("syringe-60ml", "catheter-0.054in", None)
+    circuit = Circuit(source=Source.from_mapping({"kind": "syringe", "pressure": "-60 kPa",
+                                                  "volume": "60 mL", "rise_time": "0.2 s"}),
+                      lines=base.lines, tip=base.tip, blood=base.blood)
+    t = np.linspace(0.0, 0.5, 501)
     res = simulate_circuit(circuit, t, contact_time=math.inf)
-    assert x == pytest.approx(res.states[-1], rel=1e-9, abs=1e-12)
+    assert res.cavity_volume.max() == 0.0  # a linear run: the ODE below is the whole model
+    a, b, _, _ = circuit.state_space(corked=False)
+    sol = solve_ivp(lambda tt, x: a @ x + b @ [float(circuit.source_suction(tt)), 0.0],
+                    (0.0, 0.5), circuit.initial_state(), method="Radau", t_eval=t,
+                    rtol=1e-10, atol=1e-14, max_step=0.01)
+    scale = np.abs(sol.y).max(axis=1)
+    assert np.all(np.abs(res.states - sol.y.T) <= 1e-6 * scale + 1e-15)
 
 
 def test_source_profile_ramp_and_precharge():

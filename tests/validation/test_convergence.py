@@ -1,4 +1,4 @@
-"""Convergence in the number of slices N (PHYSICS.md 3)."""
+"""Convergence in the number of slices N."""
 
 import math
 

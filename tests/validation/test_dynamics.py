@@ -1,4 +1,4 @@
-"""Dynamic verification problems of PHYSICS.md 7 for every solver."""
+"""Dynamic verification problems for every solver."""
 
 import math
 
@@ -45,7 +45,7 @@ def _frequency_error(n, formula):
 
 
 def test_frequencies_converge_to_the_bar():
-    """Lumped chain: error ~ 1/N^2. Equal-mass chain (PHYSICS.md's formula): ~ 1/N only."""
+    """Lumped chain: error ~ 1/N^2. Equal-mass chain (the paper's): ~ 1/N only."""
     for formula, order in ((lumped_fixed_free_frequencies, 2.0),
                            (equal_mass_fixed_free_frequencies, 1.0)):
         errs = [_frequency_error(n, formula) for n in (10, 20, 40, 80)]

@@ -1,4 +1,4 @@
-"""Static verification problems of PHYSICS.md 7: clamped bar, uniform friction, torsion."""
+"""Static verification problems: clamped bar, uniform friction, torsion."""
 
 import math
 

@@ -17,10 +17,13 @@ magnitude [Pa] and must not exceed one atmosphere (a vacuum cannot pull harder).
 from __future__ import annotations
 
 import copy
+import dataclasses
+import logging
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import tomllib
 
@@ -34,13 +37,22 @@ from thrombosim.case.fields import (
     quantity,
     reference_rows,
     section_to_dict,
+    spec_of,
     text,
 )
 from thrombosim.case.units import format_quantity, parse_quantity
 from thrombosim.errors import ParameterError
 
+if TYPE_CHECKING:  # the type of Case.circuit, imported only when a case has one
+    from thrombosim.suction.circuit import Circuit
+
+logger = logging.getLogger(__name__)
+
 ATMOSPHERE = 101325.0  # [Pa]
 PRESET_DIR = Path(__file__).parent / "presets"
+CASE_SUFFIXES = (".toml",)
+MAX_TABLE_BYTES = 20 * 2**20  # [B] a suction table larger than this is refused
+MAX_TABLE_ROWS = 200_000  # rows of a suction table (a 1 ms table of 200 s)
 
 MATERIAL_MODELS = ("linear", "table", "specimen", "mooney-rivlin", "paper-spring")
 
@@ -177,12 +189,22 @@ class SolverParameters:
     time_step: float = quantity("ms", "1 ms", "time step (output interval when substepping)",
                                 gt=0, le=1000)
     duration: float = quantity("s", "5 s", "simulated time", gt=0, le=3600)
-    substep: bool = flag(False, "explicit: split a step above the stability limit into "
-                         "stable sub-steps")
+    # on by default: the stable explicit step depends on the slices, the stiffest tangent
+    # of the material and the damping (0.17 ms for the default clot, whose 1 ms step would
+    # otherwise be refused), which a user should not have to compute; a step that is already
+    # stable is never split, so the default changes nothing for a case that runs without it
+    substep: bool = flag(True, "explicit: split a step above the stability limit into "
+                         "stable sub-steps (time_step is then the output interval; on by "
+                         "default, so that any case runs without computing the stable step)")
     alpha: float = number(-0.1, "HHT-alpha of newmark (0: average acceleration)", ge=-1 / 3,
                           le=0)
     stop_on_extraction: bool = flag(True, "end the run when the clot has slid clear of the "
                                     "contact length")
+    max_steps: int = integer(50_000_000, "largest number of integration (sub-)steps a run may "
+                             "take; a costlier case is refused before it runs", ge=1,
+                             le=1_000_000_000_000)
+    output_every: int = integer(1, "keep every n-th output instant (memory of long runs)",
+                                ge=1, le=1_000_000)
 
 
 @dataclass(frozen=True)
@@ -220,6 +242,11 @@ class Case:
         Free text: what the case is, its citation and assumptions.
     base_dir : str or None
         Folder relative paths (the suction table) are resolved against.
+    circuit : thrombosim.suction.Circuit or None
+        The validated aspiration circuit of ``suction.profile = "circuit"`` (``[circuit]``).
+    warnings : tuple of str
+        Fields the case sets that the chosen solver does not use (found by
+        :func:`validate_case`); not part of the case's identity.
     """
 
     name: str
@@ -231,10 +258,19 @@ class Case:
     failure: FailureParameters
     description: str = ""
     base_dir: str | None = None
-    circuit: dict[str, Any] | None = None
+    circuit: Circuit | None = None
+    warnings: tuple[str, ...] = dataclasses.field(default=(), compare=False)
 
-    def to_dict(self) -> dict[str, Any]:
-        """The fully resolved case as a TOML-ready mapping in user units."""
+    def to_dict(self, table_path: str | Path | None = None) -> dict[str, Any]:
+        """The fully resolved case as a TOML-ready mapping in user units.
+
+        Parameters
+        ----------
+        table_path : str or Path, optional
+            Written as ``suction.table`` instead of the absolute path of the case's table,
+            e.g. ``"suction.csv"`` for a results folder holding a copy of the table beside
+            the ``case.toml`` written there (then self-contained and movable).
+        """
         out: dict[str, Any] = {"case": {"name": self.name}}
         if self.description:
             out["case"]["description"] = self.description
@@ -242,16 +278,31 @@ class Case:
             out[key] = section_to_dict(getattr(self, key))
         out["clot"]["material"] = [section_to_dict(m) for m in self.materials]
         if self.circuit is not None:
-            out["circuit"] = copy.deepcopy(self.circuit)
-        if self.suction.table is not None and self.base_dir is not None:
-            out["suction"]["table"] = str((Path(self.base_dir) / self.suction.table).resolve())
+            out["circuit"] = self.circuit.to_mapping()
+        if self.suction.table is not None:
+            if table_path is not None:
+                out["suction"]["table"] = Path(table_path).as_posix()
+            elif self.base_dir is not None:
+                out["suction"]["table"] = str(self.table_file().resolve())
         return out
 
-    def to_toml(self) -> str:
-        """The fully resolved case as TOML text (re-loadable with :func:`load_case`)."""
+    def table_file(self) -> Path | None:
+        """The suction table's file, resolved against ``base_dir`` (``None``: no table)."""
+        if self.suction.table is None:
+            return None
+        path = Path(self.suction.table)
+        if not path.is_absolute() and self.base_dir is not None:
+            path = Path(self.base_dir) / path
+        return path
+
+    def to_toml(self, table_path: str | Path | None = None) -> str:
+        """The fully resolved case as TOML text (re-loadable with :func:`load_case`).
+
+        ``table_path``: as in :meth:`to_dict`.
+        """
         import tomli_w
 
-        return tomli_w.dumps(self.to_dict())
+        return tomli_w.dumps(self.to_dict(table_path))
 
 
 # --------------------------------------------------------------------------------------
@@ -261,6 +312,7 @@ class Case:
 def case_from_dict(data: Mapping[str, Any], name: str = "case",
                    base_dir: str | Path | None = None) -> Case:
     """Build and validate a :class:`Case` from a mapping shaped like the TOML file."""
+    _check_tables(data)
     data = dict(data)
     meta = dict(data.pop("case", {}) or {})
     circuit = data.pop("circuit", None)
@@ -277,11 +329,26 @@ def case_from_dict(data: Mapping[str, Any], name: str = "case",
     sections = {key: build_section(cls, data.get(key) if key != "clot" else clot_raw, key)
                 for key, cls in SECTIONS.items()}
     materials = _build_materials(materials_raw)
+    if circuit is not None:  # the validated circuit, built once (errors name circuit.<key>)
+        from thrombosim.suction.circuit import Circuit
+
+        circuit = Circuit.from_mapping(circuit, "circuit")
     case = Case(name=str(meta.get("name", name)), materials=materials,
                 description=str(meta.get("description", "")),
                 base_dir=None if base_dir is None else str(base_dir),
-                circuit=None if circuit is None else copy.deepcopy(dict(circuit)), **sections)
+                circuit=circuit, **sections)
     return validate_case(case)
+
+
+def _check_tables(data: Any) -> None:
+    """Refuse a case that is not a table of tables (``clot = "abc"``)."""
+    if not isinstance(data, Mapping):
+        raise ParameterError("case", data, "a table of sections ([clot], [suction], ...)")
+    for key in (*SECTIONS, "case", "circuit"):
+        value = data.get(key)
+        if value is not None and not isinstance(value, Mapping):
+            raise ParameterError(key, value, f"a table of keys ([{key}] in TOML)",
+                                 hint="a section, not a single value")
 
 
 def _build_materials(raw: Any) -> tuple[MaterialParameters, ...]:
@@ -339,7 +406,13 @@ def _validate_material(m: MaterialParameters, path: str) -> None:
 
 
 def validate_case(case: Case) -> Case:
-    """Check the cross-field consistency of a case; returns it unchanged.
+    """Check the cross-field consistency of a case.
+
+    Returns
+    -------
+    Case
+        The case, with :attr:`Case.warnings` naming the fields the chosen solver or law
+        does not use (harmless: see :func:`unused_field_warnings`).
 
     Raises
     ------
@@ -371,9 +444,6 @@ def validate_case(case: Case) -> Case:
             raise ParameterError("solver.method", solver.method, "'explicit' with "
                                  "suction.profile = 'circuit' (the coupled circuit is "
                                  "integrated in the explicit solver only)")
-        from thrombosim.suction import Circuit
-
-        Circuit.from_mapping(case.circuit, "circuit")  # validates every circuit field
     elif case.circuit is not None:
         raise ParameterError("suction.profile", suction.profile,
                              "'circuit' when the case has a [circuit] table")
@@ -405,7 +475,226 @@ def validate_case(case: Case) -> Case:
                              f">= duration / 2e7 = {solver.duration / 2e7 * 1e3:g} ms",
                              hint="too many output steps")
     _validate_material_layout(case)
-    return case
+    check_case_inputs(case)
+    warnings = unused_field_warnings(case)
+    for w in warnings:
+        logger.warning(w)
+    return dataclasses.replace(case, warnings=tuple(warnings)) if warnings else case
+
+
+# --------------------------------------------------------------------------------------
+# fields of another model, material tables and segments (checked after the layout)
+
+# Fields of a material law that only that law uses. A field of another law is refused
+# (not ignored): it can only be there because someone wrote it, and a stiffness or a
+# modulus that silently has no effect makes the result answer a different clot than the
+# user described. ``--set KEY=`` (empty value) removes a field from a case.
+MATERIAL_FIELDS: dict[str, tuple[str, ...]] = {
+    "linear": ("youngs_modulus",),
+    "table": ("strain", "stress"),
+    "specimen": ("force", "displacement", "specimen_length", "specimen_diameter"),
+    "mooney-rivlin": ("c10", "c01"),
+    "paper-spring": ("stiffness", "force", "displacement"),
+}
+_REMOVE_HINT = "remove it from the case, or on the command line: --set {key}="
+
+
+def check_case_inputs(case: Case) -> None:
+    """Checks beyond single fields that every case must pass before it runs.
+
+    Optional fields that describe another law than the chosen one (a material parameter
+    of another material model, ``contact.resistive_force`` with a press fit, the suction
+    table of another profile, ...) are errors; the material tables are converted as the
+    simulation will convert them; every material segment must hold a slice centre.
+
+    Raises
+    ------
+    ParameterError
+        Naming the field at fault.
+    """
+    _check_unused_optional_fields(case)
+    for path, m in _material_paths(case):
+        _check_material_table_signs(m, path)
+        _check_material_conversion(m, path)
+    _check_material_coverage(case)
+
+
+def _material_paths(case: Case) -> list[tuple[str, MaterialParameters]]:
+    if len(case.materials) == 1:
+        return [("clot.material", case.materials[0])]
+    return [(f"clot.material[{j}]", m) for j, m in enumerate(case.materials)]
+
+
+def _user_value(section: Any, name: str, value: Any = None) -> Any:
+    """A field's value (or ``value``, one SI number of it) written in the field's unit."""
+    spec = next(spec_of(f) for f in dataclasses.fields(section) if f.name == name)
+    value = getattr(section, name) if value is None else value
+    if not spec.unit or isinstance(value, str):
+        return value
+    if isinstance(value, tuple):
+        return [format_quantity(v, spec.unit) for v in value]
+    return format_quantity(value, spec.unit)
+
+
+def _refuse_unused(path: str, value: Any, why: str) -> None:
+    raise ParameterError(path, value, f"not set ({why})",
+                         hint=_REMOVE_HINT.format(key=path.replace("[", ".").replace("]", "")))
+
+
+def _check_unused_optional_fields(case: Case) -> None:
+    for path, m in _material_paths(case):
+        used = MATERIAL_FIELDS.get(m.model, ())
+        for name in sorted({n for names in MATERIAL_FIELDS.values() for n in names}):
+            if name not in used and getattr(m, name) is not None:
+                _refuse_unused(f"{path}.{name}", _user_value(m, name),
+                               f"the material model '{m.model}' does not use it")
+        if m.model == "paper-spring" and m.stiffness is not None and (
+                m.force is not None or m.displacement is not None):
+            _refuse_unused(f"{path}.stiffness", format_quantity(m.stiffness, "N/mm"),
+                           "paper-spring takes a stiffness or force/displacement pairs, "
+                           "not both")
+    contact, suction = case.contact, case.suction
+    if contact.model != "resistive-force" and contact.resistive_force is not None:
+        _refuse_unused("contact.resistive_force", format_quantity(contact.resistive_force, "N"),
+                       f"the contact model '{contact.model}' does not use it; the press fit "
+                       "gives the resistance")
+    if contact.model != "press-fit" and contact.clot_youngs_modulus is not None:
+        _refuse_unused("contact.clot_youngs_modulus",
+                       format_quantity(contact.clot_youngs_modulus, "MPa"),
+                       "only the press-fit (Lame) contact uses it")
+    if contact.model == "bonded" and contact.friction_kinetic is not None:
+        _refuse_unused("contact.friction_kinetic", contact.friction_kinetic,
+                       "a bonded contact has no friction")
+    if suction.profile != "table" and suction.table is not None:
+        _refuse_unused("suction.table", suction.table,
+                       f"only the profile 'table' reads it, not '{suction.profile}'")
+    if suction.loaded_area != "catheter-lumen" and suction.catheter_inner_diameter is not None:
+        _refuse_unused("suction.catheter_inner_diameter",
+                       format_quantity(suction.catheter_inner_diameter, "in"),
+                       f"the loaded area is '{suction.loaded_area}', not the catheter lumen")
+
+
+def _check_material_table_signs(m: MaterialParameters, path: str) -> None:
+    """A table's stress (force) has the sign of its strain (displacement).
+
+    A table that answers tension with compression (or carries nothing in tension) has no
+    positive small-strain modulus: the chain has no stable step, no wave speed and no
+    equilibrium, so it is refused rather than run.
+    """
+    pairs = {"table": ("strain", "stress"), "specimen": ("displacement", "force"),
+             "paper-spring": ("displacement", "force")}
+    if m.model not in pairs:
+        return
+    xk, yk = pairs[m.model]
+    x, y = getattr(m, xk), getattr(m, yk)
+    if x is None or y is None:
+        return
+    for j, (a, b) in enumerate(zip(x, y, strict=False)):
+        if (a > 0 and not b > 0) or (a < 0 and not b < 0):
+            raise ParameterError(f"{path}.{yk}[{j}]", _user_value(m, yk, b),
+                                 f"a value of the sign of {path}.{xk}[{j}] = "
+                                 f"{_user_value(m, xk, a)} (tension pulls, compression "
+                                 "pushes)", hint="a table with a positive slope at zero strain")
+
+
+def _check_material_conversion(m: MaterialParameters, path: str) -> None:
+    """Convert the material as the simulation will, so its errors are raised at load."""
+    import numpy as np
+
+    from thrombosim.model.materials import material_law
+
+    try:
+        law = material_law(m, path)
+    except ParameterError:
+        raise
+    except (ArithmeticError, ValueError) as exc:
+        raise ParameterError(f"{path}.model", m.model, "a material whose law can be built",
+                             hint=str(exc)) from None
+    if law.table_x.size and not (np.isfinite(law.table_x).all()
+                                 and np.isfinite(law.table_y).all()):
+        raise ParameterError(path, m.model, "a table of finite values",
+                             hint="the conversion to stress-strain overflowed")
+
+
+def _check_material_coverage(case: Case) -> None:
+    """Every material segment holds the centre of at least one slice.
+
+    Each slice takes the material at its centre, so a segment shorter than a slice can
+    hold no centre: its law would silently play no part. Refused with the number of
+    slices that would resolve it.
+    """
+    if len(case.materials) < 2:
+        return
+    n, length = case.clot.slices, case.clot.length
+    ends = [length if m.end is None else m.end for m in case.materials]
+    taken = set()
+    for i in range(n):
+        centre = (i + 0.5) * length / n
+        j = next((k for k, e in enumerate(ends) if e > centre), len(ends) - 1)
+        taken.add(j)
+    for j, m in enumerate(case.materials):
+        if j not in taken:
+            width = ends[j] - m.start
+            need = min(5000, math.ceil(length / max(width, 1e-300) * (1 - 1e-12)))
+            raise ParameterError(f"clot.material[{j}]",
+                                 f"{format_quantity(m.start, 'mm')} to "
+                                 f"{format_quantity(ends[j], 'mm')}",
+                                 f"a segment holding a slice centre with clot.slices = {n}",
+                                 hint=f"each slice takes the material at its centre; use "
+                                      f"clot.slices >= {need}, or merge the segment")
+
+
+def unused_field_warnings(case: Case) -> list[str]:
+    """Fields set away from their default that the chosen solver or law does not use.
+
+    These are warnings, not errors: they describe the clot or the load consistently, only
+    the chosen method has no use for them (damping in a quasi-static equilibrium, the
+    HHT-alpha of an explicit run, the press-fit geometry of a bonded contact). Switching
+    the solver or the contact model of a preset must keep working without editing it.
+    """
+    rows: list[tuple[str, str]] = []
+    clot, contact, suction, solver = case.clot, case.contact, case.suction, case.solver
+    if solver.method == "quasi-static":
+        for name in ("damping", "damping_ratio"):
+            if getattr(clot, name) is not None:
+                rows.append((f"clot.{name}", "a quasi-static equilibrium has no damping"))
+        if clot.initial_velocity != 0.0:
+            rows.append(("clot.initial_velocity", "a quasi-static equilibrium has no "
+                         "velocity"))
+    if solver.method != "newmark" and _differs(solver, "alpha"):
+        rows.append(("solver.alpha", f"only newmark uses it, not {solver.method}"))
+    if contact.model != "press-fit":
+        for name in ("interference", "interference_convention", "artery_outer_diameter",
+                     "artery_youngs_modulus", "artery_poisson_ratio"):
+            if _differs(contact, name):
+                rows.append((f"contact.{name}", f"only the press fit uses it, not "
+                             f"{contact.model}"))
+    if contact.model == "bonded":
+        for name in ("friction_static", "slip_weakening_distance"):
+            if _differs(contact, name):
+                rows.append((f"contact.{name}", "a bonded contact has no friction"))
+    if suction.profile != "ramp" and _differs(suction, "rise_time"):
+        rows.append(("suction.rise_time", f"only the ramp uses it, not {suction.profile}"))
+    if suction.profile in ("table", "circuit") and _differs(suction, "pressure"):
+        rows.append(("suction.pressure", f"the {suction.profile} gives the pressure"))
+    if suction.profile != "table":
+        for name in ("table_time_unit", "table_pressure_unit"):
+            if _differs(suction, name):
+                rows.append((f"suction.{name}", "only the profile table uses it"))
+    if suction.profile != "circuit" and _differs(suction, "contact_time"):
+        rows.append(("suction.contact_time", "only the profile circuit uses it"))
+    return [f"{key} is set but not used: {why}" for key, why in rows]
+
+
+def _differs(section: Any, name: str) -> bool:
+    """True if the field ``name`` of ``section`` is not at its default."""
+    f = {f.name: f for f in dataclasses.fields(section)}[name]
+    value = getattr(section, name)
+    if name == "pressure":  # stored as its magnitude
+        return abs(value) != abs(f.default)
+    if isinstance(value, float) and isinstance(f.default, float):
+        return not math.isclose(value, f.default, rel_tol=1e-12, abs_tol=0.0)
+    return value != f.default
 
 
 def _validate_material_layout(case: Case) -> None:
@@ -449,19 +738,40 @@ def preset_summary(name: str) -> str:
 
 
 def _read_toml(path: Path) -> dict[str, Any]:
+    """The mapping of a TOML case file; any unreadable file is a :class:`ParameterError`."""
     try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ParameterError("case", str(path), "a readable .toml file",
+                             hint=exc.strerror or str(exc)) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ParameterError("case", str(path), "a TOML text file in UTF-8",
+                             hint=f"byte {exc.start} is not UTF-8: a binary file, or "
+                                  "another encoding") from None
+    if "\x00" in text:
+        raise ParameterError("case", str(path), "a TOML text file",
+                             hint="the file holds NUL bytes: a binary file") from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(str(path), "(file)", "valid TOML", hint=str(exc)) from None
+        raise ParameterError("case", str(path), "valid TOML", hint=str(exc)) from None
 
 
 def parse_override(assignment: str) -> tuple[str, Any]:
-    """Split ``"suction.pressure=60 kPa"`` into key and value (TOML literal or string)."""
+    """Split ``"suction.pressure=60 kPa"`` into key and value (TOML literal or string).
+
+    An empty value (``"clot.damping="``) gives ``None``: remove the key from the case.
+    """
     if "=" not in assignment:
         raise ParameterError("--set", assignment, "section.key=value")
     key, raw = assignment.split("=", 1)
     key, raw = key.strip(), raw.strip()
+    if not key:
+        raise ParameterError("--set", assignment, "section.key=value")
+    if not raw:
+        return key, None
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
@@ -480,7 +790,14 @@ def apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any] | Sequenc
     overrides : mapping or sequence of str
         ``{"suction.pressure": "60 kPa"}`` or ``["suction.pressure=60 kPa"]``. A key
         ``clot.material.youngs_modulus`` addresses the only material;
-        ``clot.material.1.c10`` the second of a list.
+        ``clot.material.1.c10`` the second of a list. A value ``None`` removes the key
+        (the field takes its default again).
+
+    Raises
+    ------
+    ParameterError
+        A key that does not address a field: unknown section, an index out of range, or
+        a path through a value (``clot.length.x`` when ``clot.length`` is a quantity).
     """
     data = copy.deepcopy(data)
     items = (dict(parse_override(s) for s in overrides)
@@ -492,10 +809,19 @@ def apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any] | Sequenc
                                  ", ".join(sorted(SECTIONS)))
         node: Any = data
         for j, part in enumerate(parts[:-1]):
+            if not isinstance(node, dict | list):
+                where = ".".join(parts[:j])
+                raise ParameterError(key, value, f"a key inside a section, but {where} is a "
+                                     f"value ({node!r}), not a section")
             if isinstance(node, list):
                 if not part.isdigit() or int(part) >= len(node):
                     raise ParameterError(key, value, f"an index below {len(node)} at '{part}'")
                 node = node[int(part)]
+                continue
+            if part.isdigit() and j > 1 and part not in node:  # an index into one table
+                if int(part) != 0:
+                    raise ParameterError(key, value, f"an index below 1 at '{part}' "
+                                         f"({'.'.join(parts[:j])} is a single table)")
                 continue
             nxt = node.get(part)
             if nxt is None:
@@ -506,7 +832,15 @@ def apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any] | Sequenc
                                          f"(the case has {len(nxt)} materials)")
                 nxt = nxt[0]
             node = nxt
-        node[parts[-1]] = value
+        if not isinstance(node, dict):
+            where = ".".join(parts[:-1])
+            raise ParameterError(key, value, f"a key inside a section, but {where} is "
+                                 + ("a list of tables: give an index" if isinstance(node, list)
+                                    else f"a value ({node!r}), not a section"))
+        if value is None:
+            node.pop(parts[-1], None)
+        else:
+            node[parts[-1]] = value
     return data
 
 
@@ -536,6 +870,9 @@ def load_case(name_or_path: str | Path, overrides: Mapping[str, Any] | Sequence[
     elif not path.is_file():
         raise ParameterError("case", str(name_or_path), "a preset name (" +
                              ", ".join(preset_names()) + ") or an existing .toml file")
+    elif path.suffix.lower() not in CASE_SUFFIXES:
+        raise ParameterError("case", str(name_or_path), "a case file ending in .toml",
+                             hint=f"'{path.suffix or '(no suffix)'}' is not a case file type")
     data = _read_toml(path)
     if overrides:
         data = apply_overrides(data, overrides)
@@ -562,35 +899,41 @@ def suction_table(case: Case) -> tuple[list[float], list[float]]:
     """Read the suction CSV (time, pressure) of a ``table`` profile, in SI [s], [Pa].
 
     Values of both signs are not allowed: all gauge (<= 0) or all magnitudes (>= 0).
-    """
-    import csv
+    One header line is allowed before the first row, ``#`` starts a comment line; every
+    other line holds two finite numbers. A binary, non-UTF-8 or larger-than-bounded file
+    is refused.
 
+    Raises
+    ------
+    ParameterError
+        Naming the file, and the line at fault when there is one.
+    """
     s = case.suction
-    path = Path(s.table)
-    if not path.is_absolute() and case.base_dir is not None:
-        path = Path(case.base_dir) / path
-    if not path.is_file():
+    path = case.table_file()
+    if path is None or not path.is_file():
         raise ParameterError("suction.table", s.table, "an existing CSV file")
-    times, pressures = [], []
-    seen_data_or_header = False
-    with open(path, newline="") as fh:
-        for j, row in enumerate(csv.reader(fh)):
-            if not row or row[0].strip().startswith("#"):
-                continue
-            try:
-                t, p = float(row[0]), float(row[1])
-            except (ValueError, IndexError):
-                if not seen_data_or_header:
-                    seen_data_or_header = True
-                    continue  # header line
-                raise ParameterError(f"suction.table line {j + 1}", ",".join(row),
-                                     "two numbers: time, pressure") from None
-            seen_data_or_header = True
-            times.append(parse_quantity(f"{t} {s.table_time_unit}", "s", "suction.table"))
-            pressures.append(parse_quantity(f"{p} {s.table_pressure_unit}", "kPa",
-                                            "suction.table"))
+    size = path.stat().st_size
+    if size > MAX_TABLE_BYTES:
+        raise ParameterError("suction.table", s.table, f"a CSV file of at most "
+                             f"{MAX_TABLE_BYTES // 2**20} MiB", hint=f"the file has {size} "
+                             "bytes")
+    try:
+        text = path.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ParameterError("suction.table", s.table, "a CSV text file in UTF-8",
+                             hint=f"byte {exc.start} is not UTF-8: a binary file?") from None
+    except OSError as exc:
+        raise ParameterError("suction.table", s.table, "a readable CSV file",
+                             hint=exc.strerror or str(exc)) from None
+    t_scale = parse_quantity(f"1 {s.table_time_unit}", "s", "suction.table_time_unit")
+    p_scale = parse_quantity(f"1 {s.table_pressure_unit}", "kPa", "suction.table_pressure_unit")
+    times, pressures = _table_rows(text, s.table)
     if len(times) < 2:
         raise ParameterError("suction.table", s.table, "at least 2 rows (time, pressure)")
+    times = [t * t_scale for t in times]
+    pressures = [p * p_scale for p in pressures]
+    if not all(math.isfinite(x) for x in times + pressures):
+        raise ParameterError("suction.table", s.table, "values that stay finite in SI units")
     if any(b <= a for a, b in zip(times, times[1:], strict=False)):
         raise ParameterError("suction.table", s.table, "strictly increasing times")
     if min(pressures) < 0 < max(pressures):
@@ -600,6 +943,51 @@ def suction_table(case: Case) -> tuple[list[float], list[float]]:
     if max(mags) > ATMOSPHERE:
         raise ParameterError("suction.table", s.table, "|pressure| <= 101.325 kPa")
     return times, mags
+
+
+def _table_rows(text: str, name: str) -> tuple[list[float], list[float]]:
+    """Numbers of the (time, pressure) rows of a suction CSV, in the table's units."""
+    import csv
+
+    if "\x00" in text:
+        raise ParameterError("suction.table", name, "a CSV text file",
+                             hint="the file holds NUL bytes: a binary file?")
+    times: list[float] = []
+    pressures: list[float] = []
+    first = True
+    try:
+        for j, row in enumerate(csv.reader(text.splitlines())):
+            if not row or (len(row) == 1 and not row[0].strip()) or \
+                    row[0].strip().startswith("#"):
+                continue
+            cells = [c.strip() for c in row]
+            line = f"suction.table line {j + 1}"
+            numbers = [_cell_number(c) for c in cells[:2]]
+            if first and numbers and numbers[0] is None:
+                first = False
+                continue  # the header line
+            first = False
+            if len(cells) < 2 or None in numbers:
+                raise ParameterError(line, ",".join(row), "two numbers: time, pressure")
+            if len([c for c in cells if c]) > 2:
+                raise ParameterError(line, ",".join(row), "two columns: time, pressure")
+            if not all(math.isfinite(x) for x in numbers):
+                raise ParameterError(line, ",".join(row), "finite numbers (no NaN or "
+                                     "infinity)")
+            if len(times) >= MAX_TABLE_ROWS:
+                raise ParameterError("suction.table", name, f"at most {MAX_TABLE_ROWS} rows")
+            times.append(numbers[0])
+            pressures.append(numbers[1])
+    except csv.Error as exc:
+        raise ParameterError("suction.table", name, "a CSV file", hint=str(exc)) from None
+    return times, pressures
+
+
+def _cell_number(cell: str) -> float | None:
+    try:
+        return float(cell)
+    except ValueError:
+        return None
 
 
 def field_names() -> list[str]:

@@ -121,3 +121,23 @@ def si_unit(unit: str) -> str:
     """Name of the SI base unit for the dimension of ``unit`` (for NetCDF attrs)."""
     q = ureg.Quantity(1.0, unit).to_base_units()
     return f"{q.units:~}" or "1"
+
+
+def to_unit(values, unit: str):
+    """Convert SI values (a float or an array) to ``unit``: the one conversion of outputs.
+
+    Parameters
+    ----------
+    values : float or ndarray
+        Values in the SI unit of the dimension of ``unit`` [SI].
+    unit : str
+        Target unit (``"mm"``, ``"kPa"``, ``"N*mm"``, ``"1"`` for dimensionless).
+
+    Returns
+    -------
+    float or ndarray
+        ``values`` expressed in ``unit``.
+    """
+    if unit in ("", "1"):
+        return values
+    return values / _unit_factor(unit)

@@ -1,13 +1,12 @@
 """CFD of catheter tips (OpenFOAM via foamlib, meshes from gmsh): swirl, torque, pressure drop.
 
-Pipeline: :mod:`.mesh` (hexahedral tip mesh) -> :mod:`.case` (simpleFoam case) ->
-:mod:`.runner` (serial run, torque-based stop) -> :mod:`.post` (section integrals, wall
-loads) -> results folder (:func:`run_tip_cfd`). :mod:`.sweep` builds the calibration table
-of the helix torque correlation. gmsh and foamlib are the ``cfd`` extra; OpenFOAM is the
-Debian package ``openfoam``.
+Pipeline: :mod:`.options` (validated run parameters, Reynolds check) -> :mod:`.mesh`
+(hexahedral tip mesh) -> :mod:`.case` (simpleFoam case) -> :mod:`.runner` (serial run,
+torque-based stop, residuals) -> :mod:`.post` (section integrals, wall loads) -> results
+folder (:func:`thrombosim.cfd.pipeline.run_tip_cfd`). :mod:`.sweep` runs the calibration
+grid of the helix swirl torque and :mod:`.fit` fits its power law. gmsh and foamlib are
+the ``cfd`` extra; OpenFOAM is the Debian package ``openfoam``.
+
+This package module imports nothing, so that ``thrombosim.cfd.cli`` stays light; import
+the pieces from their modules (``from thrombosim.cfd.pipeline import run_tip_cfd``).
 """
-
-from thrombosim.cfd.options import RESOLUTIONS, CfdSetup
-from thrombosim.cfd.pipeline import TipCfdResult, run_tip_cfd
-
-__all__ = ["CfdSetup", "RESOLUTIONS", "TipCfdResult", "run_tip_cfd"]

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from thrombosim.cfd.options import CfdSetup
-from thrombosim.errors import ExternalToolError
+from thrombosim.engines import import_optional
 
 log = logging.getLogger(__name__)
 
@@ -32,17 +32,8 @@ WALLS = ("wall_tube", "wall_rib")
 _HEADER = {"version": 2.0, "format": "ascii"}
 
 
-def _import_foamlib():
-    try:
-        import foamlib
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ExternalToolError("foamlib", "the Python package foamlib is not installed: "
-                                f"pip install 'thrombosim[cfd]': {exc}") from None
-    return foamlib
-
-
 def _write_dict(path: Path, obj: str, entries: dict, cls: str = "dictionary") -> None:
-    foamlib = _import_foamlib()
+    foamlib = import_optional("foamlib", "cfd")
     path.parent.mkdir(parents=True, exist_ok=True)
     f = foamlib.FoamFile(path)
     with f:
@@ -112,7 +103,7 @@ def read_patch_faces(case_dir: Path, patch: str) -> tuple[np.ndarray, np.ndarray
 
     Faces are split into triangles around their vertex average, as OpenFOAM does.
     """
-    foamlib = _import_foamlib()
+    foamlib = import_optional("foamlib", "cfd")
     mesh = case_dir / "constant" / "polyMesh"
     boundary = dict(foamlib.FoamFile(mesh / "boundary")[None])
     entry = boundary[patch]
@@ -151,7 +142,7 @@ def poiseuille_inlet(centres: np.ndarray, areas: np.ndarray, radius: float,
 
 def set_wall_patches(case_dir: Path) -> None:
     """Type the wall patches as ``wall`` (gmshToFoam writes every patch as ``patch``)."""
-    foamlib = _import_foamlib()
+    foamlib = import_optional("foamlib", "cfd")
     f = foamlib.FoamFile(case_dir / "constant" / "polyMesh" / "boundary")
     entries = f[None]
     out = []
@@ -182,7 +173,7 @@ def write_case(case_dir: Path, setup: CfdSetup, radius: float,
     patches : tuple of str
         Patch names of the mesh.
     """
-    foamlib = _import_foamlib()
+    foamlib = import_optional("foamlib", "cfd")
     _write_dict(case_dir / "system" / "controlDict", "controlDict", control_dict(setup, patches))
     _write_dict(case_dir / "system" / "fvSchemes", "fvSchemes", fv_schemes())
     _write_dict(case_dir / "system" / "fvSolution", "fvSolution", fv_solution())
@@ -215,7 +206,7 @@ def write_case(case_dir: Path, setup: CfdSetup, radius: float,
 
 
 def _write_field(path: Path, cls: str, dims: list, internal, boundary: dict) -> None:
-    foamlib = _import_foamlib()
+    foamlib = import_optional("foamlib", "cfd")
     path.parent.mkdir(parents=True, exist_ok=True)
     f = foamlib.FoamFieldFile(path)
     with f:

@@ -4,65 +4,82 @@
 :func:`add_parsers`; the two sub-parsers can also be added one by one with
 :func:`add_cfd_parser` and :func:`add_cfd_sweep_parser`. Each sets ``func`` (and ``handler``)
 on its sub-parser.
+
+Every option goes through the field specs of :class:`thrombosim.helix.HelixGeometry` and
+:class:`thrombosim.cfd.options.CfdSetup`, as the case-file keys would: a value out of range
+is refused with exit code 2, naming the option and what is allowed, before anything is
+meshed. Only the standard library and light thrombosim modules are imported at start-up.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import shlex
 import sys
 from typing import Any
 
-from thrombosim.case.units import parse_quantity
-from thrombosim.cfd.options import RESOLUTIONS, CfdSetup
-from thrombosim.errors import ParameterError
-from thrombosim.helix import HelixGeometry
+from thrombosim.cli_common import add_output_arguments, dumps
+from thrombosim.errors import EXIT_CODES_HELP, ParameterError
 
 log = logging.getLogger(__name__)
 
-_GEOMETRY_OPTS = {
-    "inner_diameter": ("--inner-diameter", "lumen diameter, e.g. '2 mm'"),
-    "rib_height": ("--rib-height", "rib height, e.g. '0.3 mm' (0 mm: straight tube)"),
-    "pitch": ("--pitch", "axial advance per turn, e.g. '5 mm'"),
-    "rib_width": ("--rib-width", "axial rib width, e.g. '0.3 mm'"),
-    "starts": ("--starts", "number of rib starts"),
-    "rib_length": ("--rib-length", "ribbed length, e.g. '10 mm'"),
+#: Geometry options: field of HelixGeometry -> (option, help).
+GEOMETRY_OPTIONS = {
+    "inner_diameter": ("--inner-diameter", "lumen diameter, e.g. '2 mm' (<= 10 mm)"),
+    "rib_height": ("--rib-height", "rib height, e.g. '0.3 mm' (0 mm: straight tube; "
+                   "< half the diameter)"),
+    "pitch": ("--pitch", "axial advance of one start per turn, e.g. '5 mm'"),
+    "rib_width": ("--rib-width", "axial rib width, e.g. '0.3 mm' (< pitch / starts)"),
+    "starts": ("--starts", "number of rib starts (1-8)"),
+    "rib_length": ("--rib-length", "ribbed length, e.g. '10 mm' (> 0)"),
 }
-_SETUP_OPTS = {
+#: Run options: field of CfdSetup -> (option, help).
+SETUP_OPTIONS = {
     "flow_rate": ("--flow", "flow rate, e.g. '2 mL/s' (from the suction-system model)"),
     "density": ("--density", "blood density, e.g. '1060 kg/m^3'"),
     "viscosity": ("--viscosity", "blood viscosity, e.g. '3.5 mPa*s'"),
     "inlet_profile": ("--profile", "inlet profile: parabolic or uniform"),
     "inlet_length": ("--inlet-length", "plain length before the rib, e.g. '0 mm'"),
     "outlet_length": ("--outlet-length", "plain length after the rib, e.g. '5 mm'"),
-    "resolution": ("--resolution", "mesh level: " + ", ".join(RESOLUTIONS)),
+    "resolution": ("--resolution", "mesh level: coarse, medium or fine"),
     "cells_around": ("--cells-around", "cells around the circumference (overrides level)"),
+    "axial_aspect": ("--axial-aspect", "axial cell length / circumferential cell size"),
     "max_iterations": ("--max-iterations", "maximum SIMPLE iterations"),
     "torque_tolerance": ("--torque-tolerance", "relative torque change that stops the run"),
+    "window": ("--window", "iterations over which convergence is judged"),
     "timeout": ("--timeout", "solver wall-clock limit, e.g. '600 s'"),
 }
-_INTS = {"starts", "cells_around", "max_iterations"}
-_FLOATS = {"torque_tolerance"}
+#: Grid options of ``cfd-sweep``: option -> (section, field, dest).
+SWEEP_OPTIONS = {
+    "--heights": ("helix", "rib_height", "heights"),
+    "--pitches": ("helix", "pitch", "pitches"),
+    "--flows": ("cfd", "flow_rate", "flows"),
+}
+_INTEGER_FIELDS = {"starts", "cells_around", "max_iterations", "window"}
 
 
 def _add_common(p: argparse.ArgumentParser, skip: tuple[str, ...] = ()) -> None:
     p.add_argument("--helix", help="helix preset name (e.g. helix-3); options below override it")
-    for key, (flag, text) in {**_GEOMETRY_OPTS, **_SETUP_OPTS}.items():
-        if key in skip:
-            continue
-        typ = int if key in _INTS else float if key in _FLOATS else str
-        p.add_argument(flag, dest=key, type=typ, help=text)
+    for key, (flag, text) in {**GEOMETRY_OPTIONS, **SETUP_OPTIONS}.items():
+        if key not in skip:
+            p.add_argument(flag, dest=key, help=text)
+    p.add_argument("--allow-unconverged", action="store_true",
+                   help="keep a run that stops at --max-iterations unconverged, marked as "
+                        "such (default: exit code 3)")
+    p.add_argument("--allow-high-reynolds", action="store_true",
+                   help="run the laminar model above Re 2300 (default: refused)")
 
 
 def add_cfd_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Register ``cfd``: mesh, solve and read one tip (needs gmsh and OpenFOAM)."""
     p = subparsers.add_parser("cfd", help="CFD of a (helical) catheter tip with OpenFOAM",
                               description="Mesh (gmsh), solve (OpenFOAM simpleFoam, laminar "
-                              "steady) and read a catheter tip: pressure drop, swirl, torque.")
+                              "steady) and read a catheter tip: pressure drop, swirl, torque.",
+                              epilog=EXIT_CODES_HELP)
     _add_common(p)
-    p.add_argument("-o", "--output", required=True, help="result folder (replaced)")
+    add_output_arguments(p, what="result folder (results.json, along.csv, swirl.csv, "
+                                 "tip_cfd.png, case/)")
     p.add_argument("--no-case", action="store_true", help="do not keep the OpenFOAM case")
     p.set_defaults(func=cmd_cfd, handler=cmd_cfd)
     return p
@@ -72,12 +89,14 @@ def add_cfd_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Register ``cfd-sweep``: the calibration table and fit of the helix torque."""
     p = subparsers.add_parser("cfd-sweep", help="helix torque calibration sweep (CFD)",
                               description="Run the tip CFD over rib heights, pitches and flow "
-                              "rates; write the table and the power-law torque fit.")
+                              "rates; write the table and the power-law torque fit. Points "
+                              "that fail or do not converge are skipped and listed.",
+                              epilog=EXIT_CODES_HELP)
     _add_common(p, skip=("rib_height", "pitch", "flow_rate"))
     p.add_argument("--heights", nargs="+", required=True, help="rib heights, e.g. 0.1mm 0.2mm")
     p.add_argument("--pitches", nargs="+", required=True, help="pitches, e.g. 3mm 5mm")
     p.add_argument("--flows", nargs="+", required=True, help="flow rates, e.g. 1mL/s 2mL/s")
-    p.add_argument("-o", "--output", required=True, help="output folder (replaced)")
+    add_output_arguments(p, what="output folder (table, fit, skipped points)")
     p.set_defaults(func=cmd_cfd_sweep, handler=cmd_cfd_sweep)
     return p
 
@@ -88,83 +107,192 @@ def add_parsers(subparsers: Any) -> None:
     add_cfd_sweep_parser(subparsers)
 
 
-def _preset(name: str) -> HelixGeometry:
-    from thrombosim import helix
-
-    for attr in ("helix_preset", "get_preset", "load_preset", "preset"):
-        fn = getattr(helix, attr, None)
-        if callable(fn):
-            return fn(name)
-    table = getattr(helix, "HELIX_PRESETS", None) or getattr(helix, "PRESETS", None)
-    if isinstance(table, dict):
-        if name not in table:
-            raise ParameterError("helix", name, "one of " + ", ".join(sorted(table)))
-        value = table[name]
-        return value if isinstance(value, HelixGeometry) else HelixGeometry.from_mapping(value)
-    raise ParameterError("helix", name, "explicit geometry options (no helix presets defined "
-                         "in thrombosim.helix yet)")
+def _raw(field: str, text: str) -> Any:
+    """The option text as the case file would hold it (whole numbers for integer fields)."""
+    if field in _INTEGER_FIELDS:
+        try:
+            return int(text.strip())
+        except ValueError:
+            return text
+    return text
 
 
-def _geometry(args: argparse.Namespace) -> HelixGeometry:
-    from dataclasses import replace
+def _option_label(error_field: str, section: str) -> str:
+    """The option naming a case-file field in an error (``helix.rib_height``)."""
+    name = error_field.removeprefix(section + ".")
+    table = GEOMETRY_OPTIONS if section == "helix" else SETUP_OPTIONS
+    if name in table:
+        return table[name][0]
+    return error_field
 
-    base = _preset(args.helix) if args.helix else HelixGeometry()
+
+def _relabel(exc: ParameterError, section: str, sweep: bool) -> ParameterError:
+    label = _option_label(exc.field, section)
+    if sweep:
+        for flag, (sec, name, _) in SWEEP_OPTIONS.items():
+            if sec == section and exc.field == f"{section}.{name}":
+                label = flag
+    return ParameterError(label, exc.value, exc.allowed, exc.hint)
+
+
+def _parse_option(cls: type, name: str, raw: Any, label: str) -> Any:
+    """Validate one option as its field; the error names the option and the allowed range."""
+    import dataclasses
+
+    from thrombosim.case.fields import parse_field, spec_of
+
+    try:
+        return parse_field(cls, name, raw, label)
+    except ParameterError as exc:
+        spec = spec_of({f.name: f for f in dataclasses.fields(cls)}[name])
+        if exc.allowed == spec.allowed():
+            raise
+        raise ParameterError(label, raw, spec.allowed(), hint=exc.allowed) from None
+
+
+def _section(cls: type, base: Any, options: dict, args: argparse.Namespace, section: str,
+             sweep: bool = False) -> Any:
+    """``base`` with the given options, each validated as its field, then cross-checked."""
+    from thrombosim.case.fields import replace_section
+
     changes = {}
-    for key in _GEOMETRY_OPTS:
+    for key, (flag, _) in options.items():
         value = getattr(args, key, None)
         if value is None:
             continue
-        changes[key] = value if key == "starts" else parse_quantity(value, "mm", f"helix.{key}")
+        raw = _raw(key, value)
+        _parse_option(cls, key, raw, flag)
+        changes[key] = raw
     if not changes:
         return base
-    return replace(base, **changes)
+    try:
+        return replace_section(base, changes, section)
+    except ParameterError as exc:  # a cross check between fields
+        raise _relabel(exc, section, sweep) from None
 
 
-def _setup(args: argparse.Namespace) -> CfdSetup:
-    data = {k: getattr(args, k) for k in _SETUP_OPTS if getattr(args, k, None) is not None}
-    return CfdSetup.from_mapping(data)
+def _geometry(args: argparse.Namespace, sweep: bool = False):
+    from thrombosim.helix import HelixGeometry, helix_preset
+
+    try:
+        base = helix_preset(args.helix) if args.helix else HelixGeometry()
+    except ParameterError as exc:
+        raise ParameterError("--helix", exc.value, exc.allowed, exc.hint) from None
+    return _section(HelixGeometry, base, GEOMETRY_OPTIONS, args, "helix", sweep)
 
 
-def _quantities(values: list[str], unit: str, name: str) -> list[float]:
-    return [parse_quantity(v, unit, f"{name}[{i}]") for i, v in enumerate(values)]
+def _setup(args: argparse.Namespace, sweep: bool = False):
+    from thrombosim.cfd.options import CfdSetup
+
+    return _section(CfdSetup, CfdSetup(), SETUP_OPTIONS, args, "cfd", sweep)
+
+
+def _grid(args: argparse.Namespace) -> dict[str, list[float]]:
+    """The sweep's lists, each value validated as its field ([m], [m], [m^3/s])."""
+    from thrombosim.cfd.options import CfdSetup
+    from thrombosim.helix import HelixGeometry
+
+    classes = {"helix": HelixGeometry, "cfd": CfdSetup}
+    out = {}
+    for flag, (section, name, dest) in SWEEP_OPTIONS.items():
+        out[dest] = [_parse_option(classes[section], name, v, f"{flag}[{i}]")
+                     for i, v in enumerate(getattr(args, dest))]
+    return out
+
+
+def _require_output(args: argparse.Namespace) -> str:
+    if not args.output:
+        raise ParameterError("--output", None, "a folder for the results (-o DIR)")
+    return args.output
+
+
+def _report(summary: dict[str, Any]) -> None:
+    """The solver state and the warnings of a run, on stderr."""
+    state = summary.get("solver_state")
+    if state:
+        print(f"thrombosim cfd: simpleFoam {state}", file=sys.stderr)
+    balance = summary.get("moment_balance_error")
+    shown = "n/a" if balance is None else f"{balance:+.1%}"
+    print(f"thrombosim cfd: Re = {summary.get('reynolds', 0.0):.0f}, moment balance error "
+          f"{shown}", file=sys.stderr)
+    for w in summary.get("warnings", []):
+        print(f"thrombosim cfd: warning: {w}", file=sys.stderr)
+
+
+def _sweep_command(args: argparse.Namespace) -> str:
+    """The ``cfd-sweep`` command line that reproduces ``args`` (for ``COMMAND.txt``)."""
+    words = ["thrombosim", "cfd-sweep"]
+    for flag, (_, _, dest) in SWEEP_OPTIONS.items():
+        words += [flag, *getattr(args, dest)]
+    if args.helix:
+        words += ["--helix", args.helix]
+    for key, (flag, _) in {**GEOMETRY_OPTIONS, **SETUP_OPTIONS}.items():
+        value = getattr(args, key, None)
+        if value is not None:
+            words += [flag, value]
+    words += [flag for flag, on in (("--allow-high-reynolds", args.allow_high_reynolds),)
+              if on]
+    words += ["-o", args.output]
+    return " ".join(shlex.quote(w) for w in words)
 
 
 def cmd_cfd(args: argparse.Namespace) -> int:
-    """Handler of ``thrombosim cfd``: prints the summary as JSON."""
+    """Handler of ``thrombosim cfd``: prints the summary as strict JSON."""
+    geometry, setup = _geometry(args), _setup(args)
+    output = _require_output(args)
     from thrombosim.cfd.pipeline import run_tip_cfd
 
-    result = run_tip_cfd(_geometry(args), _setup(args), args.output,
-                         keep_case=not args.no_case)
-    json.dump(result.summary, sys.stdout, indent=2)
-    sys.stdout.write("\n")
+    result = run_tip_cfd(geometry, setup, output, keep_case=not args.no_case,
+                         overwrite=args.overwrite, allow_unconverged=args.allow_unconverged,
+                         allow_high_reynolds=args.allow_high_reynolds)
+    _report(result.summary)
+    print(dumps(result.summary))
     return 0
 
 
 def cmd_cfd_sweep(args: argparse.Namespace) -> int:
-    """Handler of ``thrombosim cfd-sweep``: prints the fit as JSON."""
-    from thrombosim.cfd.sweep import run_sweep
+    """Handler of ``thrombosim cfd-sweep``: prints the fit and the skipped points as JSON."""
+    if args.allow_unconverged:
+        raise ParameterError("--allow-unconverged", True, "not given for cfd-sweep",
+                             hint="the sweep never fits unconverged points; it skips and "
+                             "lists them")
+    geometry, setup, grid = _geometry(args, sweep=True), _setup(args, sweep=True), _grid(args)
+    output = _require_output(args)
+    from thrombosim.cfd.sweep import run_sweep, sweep_points
 
-    command = "thrombosim " + " ".join(shlex.quote(a) for a in sys.argv[1:])
-    if "cfd-sweep" not in command:  # called from Python, not the command line
-        command = ""
-    _, fit = run_sweep(_geometry(args), _setup(args),
-                       _quantities(args.heights, "mm", "heights"),
-                       _quantities(args.pitches, "mm", "pitches"),
-                       _quantities(args.flows, "mL/s", "flows"), args.output, command=command)
-    json.dump(fit.as_dict(), sys.stdout, indent=2)
-    sys.stdout.write("\n")
+    try:  # the cross checks of every grid point, named by the options
+        sweep_points(geometry, setup, grid["heights"], grid["pitches"], grid["flows"])
+    except ParameterError as exc:
+        section = exc.field.split(".")[0]
+        raise _relabel(exc, section, sweep=True) from None
+    command = _sweep_command(args)
+    result = run_sweep(geometry, setup, grid["heights"], grid["pitches"], grid["flows"],
+                       output, command=command, overwrite=args.overwrite,
+                       allow_high_reynolds=args.allow_high_reynolds)
+    for s in result.skipped:
+        print(f"thrombosim cfd-sweep: skipped h = {s['rib_height_m'] * 1e3:.4g} mm, "
+              f"P = {s['pitch_m'] * 1e3:.4g} mm, Q = {s['flow_rate_m3s'] * 1e6:.4g} mL/s: "
+              f"{s['reason']}", file=sys.stderr)
+    for w in result.warnings:
+        print(f"thrombosim cfd-sweep: warning: {w}", file=sys.stderr)
+    print(dumps(result.as_dict()))
     return 0
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Stand-alone runner (``python -m thrombosim.cfd.cli``) until the main CLI wires it."""
-    parser = argparse.ArgumentParser(prog="thrombosim")
+    """Stand-alone runner (``python -m thrombosim.cfd.cli``); same exit codes as thrombosim."""
+    parser = argparse.ArgumentParser(prog="thrombosim", epilog=EXIT_CODES_HELP)
     sub = parser.add_subparsers(dest="command", required=True)
-    add_cfd_parser(sub)
-    add_cfd_sweep_parser(sub)
+    add_parsers(sub)
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    return args.handler(args)
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    from thrombosim.errors import ThrombosimError
+
+    try:
+        return args.handler(args)
+    except ThrombosimError as exc:
+        print(f"thrombosim: error: {exc}", file=sys.stderr)
+        return exc.exit_code
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,7 +1,7 @@
 """Hexahedral mesh of a catheter tip with an internal helical rib (gmsh, MSH 2.2).
 
-The rib is invariant under a screw motion of lead ``pitch``, so the fluid domain is a
-cross-section extruded with a twist of 2 pi / pitch [rad/m]: in the plane z = const the
+The rib is invariant under a screw motion advancing ``pitch`` per turn, so the fluid domain
+is a cross-section extruded with a twist of 2 pi / pitch [rad/m]: in the plane z = const the
 rib of axial width w occupies, per start, the sector r in [R - h, R], |theta - theta_k| <=
 pi w / P. The cross-section is made of
 
@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from thrombosim.cfd.options import CfdSetup
-from thrombosim.errors import ExternalToolError
+from thrombosim.engines import import_gmsh
 from thrombosim.helix import HelixGeometry
 
 log = logging.getLogger(__name__)
@@ -78,17 +78,6 @@ class TipMesh:
         return float(self.layer_edges[-1])
 
 
-def _import_gmsh():
-    try:
-        import gmsh
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ExternalToolError(
-            "gmsh", "the Python package gmsh is not installed: pip install 'thrombosim[cfd]' "
-            "(on a fresh Debian machine the wheel also needs apt packages libglu1-mesa libgl1 "
-            f"libxrender1 libxcursor1 libxft2 libxinerama1): {exc}") from None
-    return gmsh
-
-
 def angular_intervals(geometry: HelixGeometry) -> list[tuple[float, float, bool]]:
     """Angular cuts of the cross-section: ``(theta_start, theta_end, is_rib)`` [rad].
 
@@ -125,6 +114,47 @@ def _counts(geometry: HelixGeometry, n_around: int) -> dict[str, float | int]:
     }
 
 
+def estimate_cells(geometry: HelixGeometry, setup: CfdSetup) -> int:
+    """Cells the mesher will make, estimated without gmsh (within ~30 %) [-].
+
+    Parameters
+    ----------
+    geometry : HelixGeometry
+        Tip geometry.
+    setup : CfdSetup
+        Mesh level and plain lengths.
+
+    Returns
+    -------
+    int
+        Structured ring and rib cells per cross-section plus the core disk (about two
+        cells per square of the core's size limit), times the number of layers. Used to
+        bound the cost before meshing; the rib sectors, which are not fluid, are counted
+        too.
+    """
+    n_around = setup.circumferential_cells
+    c = _counts(geometry, n_around)
+    core_size = c["r_core"] * c["dtheta"] * 1.2
+    # the recombined quadrilaterals of the core come out at about half the area of a
+    # square of the size limit
+    per_layer = (n_around * (c["n_ring"] + c["n_rib"])
+                 + 2.0 * math.pi * c["r_core"] ** 2 / core_size**2)
+    return int(per_layer * sum(_layer_count(geometry, kind, length, setup, c)
+                               for _, (kind, length) in _sections(geometry, setup)))
+
+
+def _layer_count(geometry: HelixGeometry, kind: str, length: float, setup: CfdSetup,
+                 c: dict[str, float | int]) -> int:
+    """Layers of one section, as :func:`_extrude` makes them."""
+    dz = setup.axial_aspect * c["R"] * c["dtheta"]
+    if kind == "rib":
+        n_seg = max(1, math.ceil(2 * math.pi * length / geometry.pitch / _MAX_ARC - 1e-9))
+        dz = min(dz, geometry.pitch * c["dtheta"] / (2 * math.pi))
+    else:
+        n_seg = 1
+    return n_seg * max(1, math.ceil(length / n_seg / dz - 1e-9))
+
+
 def _sections(geometry: HelixGeometry, setup: CfdSetup) -> list[tuple[int, tuple[str, float]]]:
     """``(index, (kind, length))`` of the non-empty sections; index 1 is the ribbed one."""
     secs = [("plain", setup.inlet_length),
@@ -150,7 +180,7 @@ def build_tip_mesh(geometry: HelixGeometry, setup: CfdSetup, path: str | os.Path
     -------
     TipMesh
     """
-    gmsh = _import_gmsh()
+    gmsh = import_gmsh("cfd")
     path = Path(path)
     n_around = setup.circumferential_cells
     c = _counts(geometry, n_around)

@@ -13,10 +13,17 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from thrombosim.case.fields import Section, choice, integer, number, quantity
+from thrombosim.errors import ParameterError
 
 #: Mesh levels: cells around the circumference; the other counts follow from it, so a
 #: level step refines every direction by the same ratio (1.5).
 RESOLUTIONS: dict[str, int] = {"coarse": 32, "medium": 48, "fine": 72}
+
+#: Reynolds number 4 rho Q / (pi mu D) above which pipe flow is no longer laminar: the
+#: laminar model is refused above it (unless explicitly allowed) ...
+LAMINAR_LIMIT = 2300.0
+#: ... and warned about above this one (transition may start with a disturbed inlet).
+TRANSITION_WARNING = 2000.0
 
 
 @dataclass(frozen=True)
@@ -90,3 +97,42 @@ class CfdSetup(Section):
         return 4.0 * self.density * self.flow_rate / (math.pi * self.viscosity * diameter)
 
     section_path: ClassVar[str] = "cfd"
+
+
+def check_reynolds(reynolds: float, allow_high: bool = False, label: str = "--flow",
+                   ) -> list[str]:
+    """Check the Reynolds number against the laminar model; returns warnings.
+
+    Parameters
+    ----------
+    reynolds : float
+        Re = 4 rho Q / (pi mu D) of the lumen [-].
+    allow_high : bool
+        Run the laminar model above :data:`LAMINAR_LIMIT` anyway (a warning).
+    label : str
+        The option or field to name in the error.
+
+    Returns
+    -------
+    list of str
+        Warnings (empty below :data:`TRANSITION_WARNING`).
+
+    Raises
+    ------
+    ParameterError
+        Re above :data:`LAMINAR_LIMIT` without ``allow_high``, or not finite.
+    """
+    if not math.isfinite(reynolds) or reynolds <= 0:
+        raise ParameterError(label, reynolds, "a flow with a finite Reynolds number > 0")
+    if reynolds > LAMINAR_LIMIT:
+        if not allow_high:
+            raise ParameterError(label, f"Re = {reynolds:.0f}",
+                                 f"Re <= {LAMINAR_LIMIT:g} for the laminar flow model",
+                                 hint="lower the flow rate or raise the viscosity; "
+                                 "--allow-high-reynolds runs the laminar model anyway")
+        return [f"Re = {reynolds:.0f} is above {LAMINAR_LIMIT:g}: the flow is probably "
+                "turbulent and the laminar results are not valid (--allow-high-reynolds)"]
+    if reynolds > TRANSITION_WARNING:
+        return [f"Re = {reynolds:.0f} is above {TRANSITION_WARNING:g}: close to the "
+                "laminar-turbulent transition, the laminar results may not hold"]
+    return []

@@ -24,8 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-from thrombosim.cfd.case import _import_foamlib
 from thrombosim.cfd.runner import read_dat
+from thrombosim.engines import import_optional
+from thrombosim.errors import ExternalToolError
 
 
 @dataclass(frozen=True)
@@ -101,13 +102,14 @@ def latest_time(case_dir: Path) -> Path:
         except ValueError:
             continue
     if not times:
-        raise FileNotFoundError(f"no time folder in {case_dir}")
+        raise ExternalToolError("simpleFoam", f"wrote no result (no time folder in "
+                                f"{case_dir.name})")
     return max(times)[1]
 
 
 def read_cells(case_dir: Path) -> CellData:
     """Cell centres, volumes, U and p from the latest time (needs ``C`` and ``V`` written)."""
-    foamlib = _import_foamlib()
+    foamlib = import_optional("foamlib", "cfd")
     t = latest_time(case_dir)
 
     def internal(name: str) -> np.ndarray:

@@ -19,24 +19,26 @@ from __future__ import annotations
 
 import logging
 import os
+import re
 import shutil
 import subprocess
 import time
-from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from thrombosim.cfd.options import CfdSetup
+from thrombosim.engines import log_tail, require_executable, run_logged
 from thrombosim.errors import ExternalToolError
 
 log = logging.getLogger(__name__)
 
 TOOLS = ("gmshToFoam", "simpleFoam", "postProcess")
-_INSTALL = ("install the Debian package 'openfoam' (apt-get install openfoam; v1912 is "
-            "the tested version)")
+_INSTALL = ("Install the Debian package 'openfoam' (apt-get install openfoam; v1912 is "
+            "the tested version).")
 _TAIL_LINES = 40
+_FATAL = ("FOAM FATAL",)
 
 
 @dataclass(frozen=True)
@@ -60,6 +62,17 @@ class SolverRun:
     converged: bool
     reason: str
     runtime: float
+    residuals: dict[str, float] = field(default_factory=dict)
+
+    def state(self) -> str:
+        """One line on how the run ended (for messages on stderr)."""
+        res = ", ".join(f"{k} {v:.2g}" for k, v in self.residuals.items())
+        how = {"torque": "torque, force and pressure settled",
+               "residuals": "residual control met",
+               "max-iterations": "stopped at the iteration limit, monitors still changing"}
+        text = (f"{'converged' if self.converged else 'NOT converged'} after "
+                f"{self.iterations} SIMPLE iterations ({how.get(self.reason, self.reason)})")
+        return text + (f"; final initial residuals: {res}" if res else "")
 
 
 def foam_root() -> Path | None:
@@ -89,46 +102,41 @@ def foam_environment() -> dict[str, str]:
 
 def check_openfoam(tools: tuple[str, ...] = TOOLS) -> None:
     """Raise :class:`ExternalToolError` if an OpenFOAM executable or its data is missing."""
-    missing = [t for t in tools if shutil.which(t) is None]
-    if missing:
-        raise ExternalToolError("OpenFOAM", f"{', '.join(missing)} not found on PATH: "
-                                + _INSTALL)
+    for tool in tools:
+        require_executable(tool, _INSTALL)
     if foam_root() is None:
         raise ExternalToolError("OpenFOAM", "found the executables but not the project folder "
                                 "with etc/controlDict; set WM_PROJECT_DIR (the Debian package "
                                 "puts it in /usr/share/openfoam)")
 
 
-def log_tail(path: Path, lines: int = _TAIL_LINES) -> str:
-    """The last ``lines`` lines of a log file ('' if it does not exist)."""
-    try:
-        with open(path, errors="replace") as f:
-            return "".join(deque(f, maxlen=lines))
-    except OSError:
-        return ""
-
-
 def run_tool(args: list[str], case_dir: Path, log_name: str, timeout: float) -> Path:
     """Run one OpenFOAM utility on ``case_dir`` with its output in ``log.<name>``.
+
+    Parameters
+    ----------
+    args : list of str
+        The utility and its arguments (``-case`` is added).
+    case_dir : Path
+        The case folder.
+    log_name : str
+        The log is ``case_dir / f"log.{log_name}"``.
+    timeout : float
+        Wall-clock limit [s].
+
+    Returns
+    -------
+    Path
+        The log file.
 
     Raises
     ------
     ExternalToolError
         On a non-zero exit, a ``FOAM FATAL`` message or a timeout, with the log tail.
     """
-    check_openfoam((args[0],))
     log_path = case_dir / f"log.{log_name}"
-    with open(log_path, "w") as out:
-        try:
-            proc = subprocess.run([*args, "-case", str(case_dir)], stdout=out,
-                                  stderr=subprocess.STDOUT, env=foam_environment(),
-                                  timeout=timeout, check=False)
-        except subprocess.TimeoutExpired:
-            raise ExternalToolError(args[0], f"timed out after {timeout:g} s",
-                                    log_tail(log_path)) from None
-    tail = log_tail(log_path)
-    if proc.returncode != 0 or "FOAM FATAL" in tail:
-        raise ExternalToolError(args[0], f"failed with exit code {proc.returncode}", tail)
+    run_logged([*args, "-case", str(case_dir)], log_path, timeout, args[0],
+               env=foam_environment(), fatal_markers=_FATAL)
     return log_path
 
 
@@ -222,9 +230,9 @@ def torque_converged(history: dict[str, np.ndarray], window: int, tolerance: flo
 
 
 def _request_stop(case_dir: Path) -> None:
-    from thrombosim.cfd.case import _import_foamlib
+    from thrombosim.engines import import_optional
 
-    foamlib = _import_foamlib()
+    foamlib = import_optional("foamlib", "cfd")
     foamlib.FoamFile(case_dir / "system" / "controlDict")["stopAt"] = "writeNow"
 
 
@@ -266,7 +274,7 @@ def run_simple(case_dir: Path, setup: CfdSetup, moment_scale: float,
                         proc.wait()
                     raise ExternalToolError("simpleFoam",
                                             f"timed out after {setup.timeout:g} s",
-                                            log_tail(log_path))
+                                            log_tail(log_path, _TAIL_LINES))
                 if not stop_requested and torque_converged(
                         monitor_history(case_dir), setup.window, setup.torque_tolerance,
                         0.01 * moment_scale):
@@ -279,7 +287,7 @@ def run_simple(case_dir: Path, setup: CfdSetup, moment_scale: float,
                 proc.kill()
                 proc.wait()
     runtime = time.monotonic() - t0
-    tail = log_tail(log_path)
+    tail = log_tail(log_path, _TAIL_LINES)
     if proc.returncode != 0 or "FOAM FATAL" in tail:
         raise ExternalToolError("simpleFoam", f"failed with exit code {proc.returncode}", tail)
     history = monitor_history(case_dir)
@@ -295,4 +303,33 @@ def run_simple(case_dir: Path, setup: CfdSetup, moment_scale: float,
         log.warning("simpleFoam reached %d iterations without meeting the torque criterion",
                     iterations)
     return SolverRun(iterations=iterations, converged=converged, reason=reason,
-                     runtime=runtime)
+                     runtime=runtime, residuals=final_residuals(log_path))
+
+
+_RESIDUAL = re.compile(r"Solving for (\w+), Initial residual = ([-+0-9.eE]+)")
+
+
+def final_residuals(log_path: Path) -> dict[str, float]:
+    """Initial residuals of the last SIMPLE iteration in a simpleFoam log [-].
+
+    OpenFOAM's normalised residuals of the linear systems at the start of the iteration,
+    one per solved field (``Ux``, ``Uy``, ``Uz``, ``p``); for ``p``, solved once per
+    non-orthogonal corrector, the first solve of the iteration. Empty if the log holds no
+    complete iteration.
+    """
+    try:
+        text = Path(log_path).read_text(errors="replace")
+    except OSError:
+        return {}
+    blocks = re.split(r"^Time = ", text, flags=re.MULTILINE)[1:]
+    for block in reversed(blocks):
+        out: dict[str, float] = {}
+        for name, value in _RESIDUAL.findall(block):
+            if name not in out:
+                try:
+                    out[name] = float(value)
+                except ValueError:
+                    continue
+        if "p" in out:
+            return out
+    return {}

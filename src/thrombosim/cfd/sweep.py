@@ -1,126 +1,113 @@
-"""Calibration sweep of the helix torque and its power-law correlation.
+"""Calibration sweep of the helix swirl torque over rib heights, pitches and flow rates.
 
-Runs :func:`~thrombosim.cfd.pipeline.run_tip_cfd` over a grid of rib heights h, pitches P
-and flow rates Q and fits
+:func:`run_sweep` runs :func:`~thrombosim.cfd.pipeline.solve_tip` over the grid and fits
+the power law of :mod:`thrombosim.cfd.fit` to the rows that converged. A row whose run
+fails or does not converge is skipped: listed in ``skipped.csv`` and in the fit file,
+never fitted. The output folder (command ``cfd-sweep``) holds
 
-    J = a * h^b * (2 pi R / P)^c * Q^d        [N m; h in m, Q in m^3/s]
+- ``helix_torque_table.csv``: one row per converged grid point, SI values (:data:`COLUMNS`);
+- ``helix_torque_fit.json``: the fit (strict JSON), with the skipped points;
+- ``skipped.csv``: the skipped points and why;
+- ``COMMAND.txt``: the command that made it.
 
-by linear least squares on log J (J: angular momentum flux at the end of the rib, the
-torque the rib gives the flow). 2 pi R / P = tan of the rib's angle to the tip axis. The
-misfit is reported as the RMS and maximum of J_fit / J - 1 over the table.
-
-The table the package ships (``thrombosim/data/cfd/helix_torque_table.csv``) is written by
-:func:`run_sweep` with the command that made it beside it (``COMMAND.txt``).
+The table and fit the package ships (``thrombosim/data/cfd``) were made this way;
+:func:`thrombosim.helix.swirl_correlation` reads the shipped fit.
 """
 
 from __future__ import annotations
 
 import csv
 import itertools
-import json
 import logging
 import math
 import os
 import shutil
-import tempfile
-from dataclasses import dataclass, replace
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from thrombosim.case.fields import replace_section
+from thrombosim.cfd.fit import TorqueFit, fit_rows, usable
 from thrombosim.cfd.options import CfdSetup
-from thrombosim.cfd.pipeline import _replace_dir, run_tip_cfd
-from thrombosim.errors import ParameterError
-from thrombosim.helix import HelixGeometry, SwirlCorrelation
+from thrombosim.errors import (
+    ConvergenceError,
+    ExternalToolError,
+    ParameterError,
+    SolverError,
+)
+from thrombosim.helix import FIT_FILE_NAME, HelixGeometry
 
 log = logging.getLogger(__name__)
 
 TABLE_NAME = "helix_torque_table.csv"
-FIT_NAME = "helix_torque_fit.json"
+FIT_NAME = FIT_FILE_NAME
+SKIPPED_NAME = "skipped.csv"
 
-#: Columns of the calibration table, SI values.
+#: Columns of the calibration table, SI values. ``fluid_torque_per_wall_force_radius`` is
+#: J / (F_wall R), the rib's torque on the flow over the fluid's axial force on the walls
+#: times the lumen radius; it is not the clot's torsion ratio T / (F r_clot).
 COLUMNS = ("rib_height_m", "pitch_m", "flow_rate_m3s", "inner_diameter_m", "rib_width_m",
-           "starts", "rib_length_m", "cells", "iterations", "converged", "pressure_drop_Pa",
-           "axial_force_N", "torque_Nm", "torque_outlet_Nm", "wall_moment_Nm",
-           "torque_per_force_m", "torsion_ratio", "max_flow_rate_error")
+           "starts", "rib_length_m", "cells", "iterations", "converged", "reynolds",
+           "pressure_drop_Pa", "axial_force_N", "torque_Nm", "torque_outlet_Nm",
+           "wall_moment_Nm", "moment_balance_error", "max_final_residual",
+           "torque_per_force_m", "fluid_torque_per_wall_force_radius", "max_flow_rate_error")
+
+SKIPPED_COLUMNS = ("rib_height_m", "pitch_m", "flow_rate_m3s", "reason")
 
 
 @dataclass(frozen=True)
-class TorqueFit:
-    """A fit of the swirl power law of :class:`thrombosim.helix.SwirlCorrelation`
-    (J = a h^b (2 pi R/P)^c Q^d, same a, b, c, d) to a CFD table, with its misfit.
+class SweepResult:
+    """What a sweep produced.
 
     Attributes
     ----------
-    a, b, c, d : float
-        As in :class:`~thrombosim.helix.SwirlCorrelation`.
-    rms_misfit, max_misfit : float
-        RMS and maximum of |J_fit / J - 1| over the table.
-    n_points : int
-        Rows used.
+    rows : list of dict
+        Table rows of the converged points (:data:`COLUMNS`).
+    skipped : list of dict
+        Points left out, with ``reason`` (:data:`SKIPPED_COLUMNS`).
+    fit : TorqueFit
+        The power law fitted to ``rows``.
+    warnings : list of str
+        Warnings of the input checks and of the runs.
     """
 
-    a: float
-    b: float
-    c: float
-    d: float
-    rms_misfit: float
-    max_misfit: float
-    n_points: int
-
-    def correlation(self, source: str = "CFD fit") -> SwirlCorrelation:
-        """The fitted power law as the helix module's correlation."""
-        return SwirlCorrelation(self.a, self.b, self.c, self.d, source)
-
-    def torque(self, rib_height: float, pitch: float, radius: float,
-               flow_rate: float) -> float:
-        """Correlated torque J [N m] for h [m], P [m], R [m], Q [m^3/s]."""
-        return self.correlation().torque(rib_height, pitch, radius, flow_rate)
+    rows: list[dict[str, Any]]
+    skipped: list[dict[str, Any]]
+    fit: TorqueFit
+    warnings: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
-        """JSON-ready mapping with a statement of the units."""
-        return {"formula": "J = a * h^b * (2*pi*R/P)^c * Q^d",
-                "units": "J [N m], h [m], R and P [m], Q [m^3/s]",
-                "a": self.a, "b": self.b, "c": self.c, "d": self.d,
-                "rms_misfit": self.rms_misfit, "max_misfit": self.max_misfit,
-                "n_points": self.n_points}
+        """The fit with the counts and the skipped points (JSON-ready)."""
+        return {**self.fit.as_dict(), "rows_run": len(self.rows) + len(self.skipped),
+                "rows_converged": len(self.rows), "skipped": list(self.skipped),
+                "warnings": list(self.warnings)}
 
 
-def fit_torque_correlation(rows: list[dict[str, Any]]) -> TorqueFit:
-    """Least-squares fit of log J on log h, log(2 pi R / P), log Q.
-
-    Rows with J <= 0 or h == 0 are left out. Needs at least four independent rows.
-    """
-    use = [r for r in rows if float(r["torque_Nm"]) > 0 and float(r["rib_height_m"]) > 0]
-    if len(use) < 4:
-        raise ParameterError("sweep", len(use), "at least 4 ribbed cases with positive torque")
-    h = np.array([float(r["rib_height_m"]) for r in use])
-    tan = np.array([2 * math.pi * 0.5 * float(r["inner_diameter_m"]) / float(r["pitch_m"])
-                    for r in use])
-    q = np.array([float(r["flow_rate_m3s"]) for r in use])
-    j = np.array([float(r["torque_Nm"]) for r in use])
-    A = np.column_stack([np.ones_like(h), np.log(h), np.log(tan), np.log(q)])
-    coef, *_ = np.linalg.lstsq(A, np.log(j), rcond=None)
-    fit_j = np.exp(A @ coef)
-    rel = fit_j / j - 1
-    return TorqueFit(a=float(np.exp(coef[0])), b=float(coef[1]), c=float(coef[2]),
-                     d=float(coef[3]), rms_misfit=float(np.sqrt(np.mean(rel**2))),
-                     max_misfit=float(np.max(np.abs(rel))), n_points=len(use))
+def _cell(key: str, text: str) -> Any:
+    if key == "converged":
+        return text.strip() == "True"
+    if text.strip() == "":
+        return math.nan
+    return float(text)
 
 
 def read_table(path: str | os.PathLike) -> list[dict[str, Any]]:
-    """Rows of a calibration table CSV (numbers as floats, ``converged`` as bool)."""
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    out = []
-    for r in rows:
-        d: dict[str, Any] = {}
-        for k, v in r.items():
-            d[k] = v == "True" if k == "converged" else float(v)
-        out.append(d)
-    return out
+    """Rows of a calibration table CSV (numbers as floats, ``converged`` as bool).
+
+    Raises
+    ------
+    ParameterError
+        If the file cannot be read as a table of numbers.
+    """
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+        return [{k: _cell(k, v) for k, v in r.items()} for r in rows]
+    except (OSError, UnicodeDecodeError, ValueError, AttributeError, csv.Error) as exc:
+        raise ParameterError("calibration table", Path(path).name,
+                             "a CSV written by thrombosim cfd-sweep", hint=str(exc)) from None
 
 
 def shipped_table() -> Path:
@@ -128,21 +115,140 @@ def shipped_table() -> Path:
     return Path(str(resources.files("thrombosim") / "data" / "cfd" / TABLE_NAME))
 
 
-def shipped_fit() -> TorqueFit:
-    """The correlation fitted to the shipped table (recomputed from it)."""
-    return fit_torque_correlation(read_table(shipped_table()))
+def fit_table(path: str | os.PathLike) -> TorqueFit:
+    """The power law fitted to the usable rows of a calibration table file."""
+    return fit_rows(read_table(path))
 
 
-def sweep_grid(base: HelixGeometry, heights, pitches, flows):
-    """``(geometry, flow_rate)`` for every combination (rib width kept from ``base``)."""
+def sweep_points(base: HelixGeometry, setup: CfdSetup, heights: Sequence[float],
+                 pitches: Sequence[float], flows: Sequence[float],
+                 ) -> list[tuple[HelixGeometry, CfdSetup]]:
+    """Validated ``(geometry, setup)`` of every grid point (rib width etc. from ``base``).
+
+    Parameters
+    ----------
+    base : HelixGeometry
+        Diameter, rib width, starts and rib length of every point.
+    setup : CfdSetup
+        Fluid, mesh and solver control; its flow rate is replaced by ``flows``.
+    heights, pitches : sequence of float
+        Rib heights and pitches [m].
+    flows : sequence of float
+        Flow rates [m^3/s].
+
+    Raises
+    ------
+    ParameterError
+        A value out of its field's range, or a point whose geometry is impossible (rib
+        higher than the lumen radius, overlapping ribs), before anything runs.
+    """
+    for label, values in (("--heights", heights), ("--pitches", pitches), ("--flows", flows)):
+        if len(set(values)) < 2:
+            raise ParameterError(label, list(values), "at least two different values",
+                                 hint="the power law needs each of h, P and Q varied")
+    points = []
     for h, p, q in itertools.product(heights, pitches, flows):
-        yield replace(base, rib_height=h, pitch=p), q
+        geom = replace_section(base, {"rib_height": f"{h!r} m", "pitch": f"{p!r} m"},
+                               "helix")
+        points.append((geom, replace_section(setup, {"flow_rate": f"{q!r} m^3/s"}, "cfd")))
+    return points
 
 
-def run_sweep(base: HelixGeometry, setup: CfdSetup, heights, pitches, flows,
-              output: str | os.PathLike, command: str = "") -> tuple[list[dict], TorqueFit]:
-    """Run the grid, write ``helix_torque_table.csv``, ``helix_torque_fit.json`` and
-    ``COMMAND.txt`` into ``output`` (replaced atomically once complete).
+def _row(summary: dict[str, Any]) -> dict[str, Any]:
+    return {k: summary.get(k) for k in COLUMNS}
+
+
+def _skipped(geom: HelixGeometry, setup: CfdSetup, reason: str) -> dict[str, Any]:
+    return {"rib_height_m": geom.rib_height, "pitch_m": geom.pitch,
+            "flow_rate_m3s": setup.flow_rate, "reason": reason}
+
+
+def _listing(skipped: list[dict[str, Any]]) -> str:
+    return "; ".join(f"h = {s['rib_height_m'] * 1e3:.4g} mm, P = {s['pitch_m'] * 1e3:.4g} mm, "
+                     f"Q = {s['flow_rate_m3s'] * 1e6:.4g} mL/s: {s['reason']}"
+                     for s in skipped) or "none"
+
+
+def _format(value: Any) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return ""
+    return f"{value:.9g}" if isinstance(value, float) else str(value)
+
+
+def write_csv(path: Path, columns: Sequence[str], rows: list[dict[str, Any]]) -> None:
+    """Write rows as CSV: floats with 9 significant digits, undefined values empty."""
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=list(columns))
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: _format(r.get(k)) for k in columns})
+
+
+def run_points(points: list[tuple[HelixGeometry, CfdSetup]], scratch: Path,
+               warnings: list[str] | None = None,
+               ) -> tuple[list[dict[str, Any]], list[dict[str, Any]], list[str]]:
+    """Run every point; a failed or unconverged one is skipped with its reason.
+
+    Parameters
+    ----------
+    points : list of (HelixGeometry, CfdSetup)
+        From :func:`sweep_points`.
+    scratch : Path
+        Working folder (emptied after each point).
+    warnings : list of str, optional
+        Input-check warnings passed to every run.
+
+    Returns
+    -------
+    rows, skipped, run_warnings
+
+    Raises
+    ------
+    ExternalToolError
+        If every point failed in an engine (an engine problem, not a point's).
+    """
+    from thrombosim.cfd.pipeline import solve_tip
+
+    rows: list[dict[str, Any]] = []
+    skipped: list[dict[str, Any]] = []
+    notes: list[str] = []
+    last_engine_error: ExternalToolError | None = None
+    for i, (geom, setup) in enumerate(points):
+        work = scratch / f"{i:03d}"
+        label = (f"h = {geom.rib_height * 1e3:.4g} mm, P = {geom.pitch * 1e3:.4g} mm, "
+                 f"Q = {setup.flow_rate * 1e6:.4g} mL/s")
+        try:
+            res = solve_tip(geom, setup, work, allow_unconverged=False, warnings=warnings)
+        except ConvergenceError as exc:
+            skipped.append(_skipped(geom, setup, f"not converged: {exc}"))
+            log.warning("sweep point %d (%s) skipped: %s", i, label, exc)
+            continue
+        except ExternalToolError as exc:
+            last_engine_error = exc
+            first = str(exc).splitlines()[0]
+            skipped.append(_skipped(geom, setup, f"failed: {first}"))
+            log.warning("sweep point %d (%s) skipped: %s", i, label, first)
+            continue
+        except SolverError as exc:
+            skipped.append(_skipped(geom, setup, f"failed: {exc}"))
+            log.warning("sweep point %d (%s) skipped: %s", i, label, exc)
+            continue
+        finally:
+            shutil.rmtree(work, ignore_errors=True)
+        rows.append(_row(res.summary))
+        notes.extend(f"{label}: {w}" for w in res.summary.get("warnings", [])
+                     if w not in (warnings or []))
+        log.info("sweep point %d (%s): J = %.4g N m", i, label, res.summary["torque_Nm"])
+    if not rows and last_engine_error is not None:
+        raise last_engine_error
+    return rows, skipped, notes
+
+
+def run_sweep(base: HelixGeometry, setup: CfdSetup, heights: Sequence[float],
+              pitches: Sequence[float], flows: Sequence[float], output: str | os.PathLike,
+              command: str = "", overwrite: bool = False,
+              allow_high_reynolds: bool = False) -> SweepResult:
+    """Run the grid and write the table, the fit, the skipped points and the command.
 
     Parameters
     ----------
@@ -150,40 +256,66 @@ def run_sweep(base: HelixGeometry, setup: CfdSetup, heights, pitches, flows,
         Diameter, rib width, starts and rib length of every case.
     setup : CfdSetup
         Fluid, mesh level and solver control; its flow rate is replaced by ``flows``.
-    heights, pitches, flows : sequence of float
-        Rib heights [m], pitches [m], flow rates [m^3/s].
+    heights, pitches : sequence of float
+        Rib heights [m] and pitches [m].
+    flows : sequence of float
+        Flow rates [m^3/s].
     output : path-like
-        Output folder.
+        Output folder (written atomically; a previous ``cfd-sweep`` result is replaced
+        only with ``overwrite``).
     command : str
         The command line that made the table, written to ``COMMAND.txt``.
+    overwrite : bool
+        Replace a previous ``cfd-sweep`` result at ``output``.
+    allow_high_reynolds : bool
+        Run points above the laminar Reynolds limit (with a warning).
+
+    Returns
+    -------
+    SweepResult
+
+    Raises
+    ------
+    ParameterError
+        A grid point refused before anything runs (range, geometry, Reynolds, mesh size),
+        or the output folder.
+    ConvergenceError
+        Fewer converged ribbed points than the fit needs; nothing is written.
+    ExternalToolError
+        An engine is missing, or failed on every point.
     """
-    out = Path(output).resolve()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
-    rows = []
-    try:
-        for i, (geom, q) in enumerate(sweep_grid(base, heights, pitches, flows)):
-            res = run_tip_cfd(geom, replace(setup, flow_rate=q), tmp / "runs" / f"{i:03d}",
-                              keep_case=False, figures=False)
-            s = res.summary
-            rows.append({k: s[k] for k in COLUMNS})
-            log.info("sweep %d: h=%.3g mm P=%.3g mm Q=%.3g mL/s -> J=%.4g N m", i,
-                     geom.rib_height * 1e3, geom.pitch * 1e3, q * 1e6, s["torque_Nm"])
-        shutil.rmtree(tmp / "runs")
-        with open(tmp / TABLE_NAME, "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=COLUMNS)
-            w.writeheader()
-            for r in rows:
-                w.writerow({k: (f"{v:.9g}" if isinstance(v, float) else v)
-                            for k, v in r.items()})
-        fit = fit_torque_correlation(read_table(tmp / TABLE_NAME))
-        with open(tmp / FIT_NAME, "w") as f:
-            json.dump({**fit.as_dict(), "resolution": setup.resolution,
-                       "cells_around": setup.circumferential_cells}, f, indent=2)
-        (tmp / "COMMAND.txt").write_text(
-            "# produced by (from the repository root):\n" + (command or "(python API)") + "\n")
-        _replace_dir(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return rows, fit
+    from thrombosim.cfd.fit import MIN_POINTS
+    from thrombosim.cfd.pipeline import check_engines, preflight
+    from thrombosim.cli_common import dumps
+    from thrombosim.output.policy import atomic_output_dir, check_output_dir
+
+    points = sweep_points(base, setup, heights, pitches, flows)
+    warnings: list[str] = []
+    for geom, s in points:
+        warnings.extend(w for w in preflight(geom, s, allow_high_reynolds, "--flows")
+                        if w not in warnings)
+    check_output_dir(output, "cfd-sweep", overwrite)
+    check_engines()
+    with atomic_output_dir(output, "cfd-sweep", overwrite) as tmp:
+        rows, skipped, notes = run_points(points, tmp / "runs", warnings)
+        shutil.rmtree(tmp / "runs", ignore_errors=True)
+        n_fit = sum(usable(r) for r in rows)
+        if n_fit < MIN_POINTS:
+            raise ConvergenceError(f"only {n_fit} of {len(points)} sweep points converged "
+                                   f"with a ribbed tip and J > 0; the fit needs "
+                                   f"{MIN_POINTS}. Skipped: {_listing(skipped)}")
+        try:
+            fit = fit_rows(rows)
+        except ParameterError as exc:  # the points left do not determine the power law
+            raise ConvergenceError(f"the {n_fit} converged points cannot be fitted "
+                                   f"({exc.allowed}); skipped: {_listing(skipped)}") from None
+        result = SweepResult(rows, skipped, fit, warnings + notes)
+        write_csv(tmp / TABLE_NAME, COLUMNS, rows)
+        write_csv(tmp / SKIPPED_NAME, SKIPPED_COLUMNS, skipped)
+        (tmp / FIT_NAME).write_text(dumps({**result.as_dict(),
+                                           "resolution": setup.resolution,
+                                           "cells_around": setup.circumferential_cells})
+                                    + "\n")
+        (tmp / "COMMAND.txt").write_text("# produced by:\n" + (command or "(python API)")
+                                         + "\n")
+    return result

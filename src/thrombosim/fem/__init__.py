@@ -9,38 +9,49 @@ paper's values (:mod:`.compare`).
 
 Optional dependencies: ``pip install 'thrombosim[fem]'`` (gmsh, meshio) and the Debian
 package ``calculix-ccx``.
+
+The names below are imported on first use, so that ``thrombosim.fem.cli`` (the command
+line) loads without numpy or any engine.
 """
 
-from thrombosim.fem.case_model import like_for_like_case, model_from_case
-from thrombosim.fem.compare import compare_run, format_table
-from thrombosim.fem.mesh import MeshGeometry, TetMesh, build_mesh, check_jacobians
-from thrombosim.fem.model import (
-    ElasticMaterial,
-    FemModel,
-    HyperelasticMaterial,
-    Incrementation,
-    MaterialZone,
-)
-from thrombosim.fem.options import MESH_LEVELS, PAPER_MOONEY_RIVLIN, FemSetup
-from thrombosim.fem.pipeline import FemResult, run_fem
+from __future__ import annotations
 
-__all__ = [
-    "MESH_LEVELS",
-    "PAPER_MOONEY_RIVLIN",
-    "ElasticMaterial",
-    "FemModel",
-    "FemResult",
-    "FemSetup",
-    "HyperelasticMaterial",
-    "Incrementation",
-    "MaterialZone",
-    "MeshGeometry",
-    "TetMesh",
-    "build_mesh",
-    "check_jacobians",
-    "compare_run",
-    "format_table",
-    "like_for_like_case",
-    "model_from_case",
-    "run_fem",
-]
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "like_for_like_case": "case_model",
+    "model_from_case": "case_model",
+    "fem_material": "case_model",
+    "compare_run": "compare",
+    "format_table": "compare",
+    "MeshGeometry": "mesh",
+    "TetMesh": "mesh",
+    "build_mesh": "mesh",
+    "check_jacobians": "mesh",
+    "ElasticMaterial": "model",
+    "FemModel": "model",
+    "HyperelasticMaterial": "model",
+    "Incrementation": "model",
+    "MaterialZone": "model",
+    "MESH_LEVELS": "options",
+    "PAPER_MOONEY_RIVLIN": "options",
+    "FemSetup": "options",
+    "FemResult": "pipeline",
+    "run_fem": "pipeline",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))

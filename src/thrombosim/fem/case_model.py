@@ -6,8 +6,9 @@ interference and friction from ``case.contact``; the load is the suction pressur
 the loaded area (:func:`thrombosim.model.loads.loaded_area`) as a fixed-direction force, with a
 torque T = ratio F r when ``case.suction.torsion_ratio > 0``.
 
-Materials: a Mooney-Rivlin case material keeps its C10, C01 (D1 from the clot's Poisson
-ratio); any other law enters through its small-strain modulus E0 (the chain model's own
+Materials (:func:`fem_material`): a Mooney-Rivlin case material keeps its C10, C01 (D1
+from the clot's Poisson ratio); any other law enters through its small-strain modulus E0
+(the chain model's own
 :meth:`~thrombosim.model.materials.MaterialLaw.small_strain_modulus`), as neo-Hookean with
 C10 = E0 / 6 (E = 6 (C10 + C01) in the incompressible limit) or as ``*ELASTIC``.
 """
@@ -30,6 +31,26 @@ from thrombosim.fem.model import (
 from thrombosim.fem.options import PAPER_MOONEY_RIVLIN, FemSetup
 
 log = logging.getLogger(__name__)
+
+
+def fem_material(material_parameters) -> tuple[float, float] | None:
+    """How a case material law enters the FEM deck (the one place that reads its model).
+
+    Parameters
+    ----------
+    material_parameters : MaterialParameters
+        One validated case material.
+
+    Returns
+    -------
+    tuple of float or None
+        ``(C10, C01)`` [Pa] for a law the deck writes directly as Mooney-Rivlin, or
+        ``None`` for a law that enters through its small-strain modulus E0 (see
+        :func:`clot_material`).
+    """
+    if material_parameters.model == "mooney-rivlin":
+        return material_parameters.c10, material_parameters.c01
+    return None
 
 
 def clot_material(case, index: int, setup: FemSetup) -> HyperelasticMaterial | ElasticMaterial:
@@ -55,8 +76,9 @@ def clot_material(case, index: int, setup: FemSetup) -> HyperelasticMaterial | E
         c10, c01 = PAPER_MOONEY_RIVLIN[setup.material]
         return HyperelasticMaterial(c10, c01, nu, rho)
     m = case.materials[index]
-    if m.model == "mooney-rivlin":
-        return HyperelasticMaterial(m.c10, m.c01, nu, rho)
+    direct = fem_material(m)
+    if direct is not None:
+        return HyperelasticMaterial(direct[0], direct[1], nu, rho)
     slice_length = case.clot.length / case.clot.slices
     area = math.pi * case.clot.diameter ** 2 / 4
     e0 = material_law(m).small_strain_modulus(slice_length, area)
@@ -156,11 +178,45 @@ def model_from_case(case, setup: FemSetup) -> FemModel:
         output_points=setup.output_points)
 
 
+def chain_materials(case, setup: FemSetup) -> tuple:
+    """The materials of the FEM deck as chain materials, segment by segment.
+
+    A zone the deck writes as Mooney-Rivlin (:func:`clot_material`) becomes a
+    ``mooney-rivlin`` chain material with the same C10, C01; an ``*ELASTIC`` zone a
+    ``linear`` one with its E0. The chain then uses exactly the FEM's law, whatever the
+    slice count (a per-spring law would change its modulus with it).
+
+    Parameters
+    ----------
+    case : Case
+        The core case.
+    setup : FemSetup
+        FEM options (``material``, ``linear_as``).
+
+    Returns
+    -------
+    tuple of MaterialParameters
+        Same ``start`` / ``end`` as the case's materials.
+    """
+    from thrombosim.case.casefile import MaterialParameters
+
+    out = []
+    for j, m in enumerate(case.materials):
+        fem = clot_material(case, j, setup)
+        if isinstance(fem, HyperelasticMaterial):
+            law = {"model": "mooney-rivlin", "c10": fem.c10, "c01": fem.c01}
+        else:
+            law = {"model": "linear", "youngs_modulus": fem.youngs_modulus}
+        out.append(MaterialParameters(**law, start=m.start, end=m.end))
+    return tuple(out)
+
+
 def like_for_like_case(case, setup: FemSetup, slices: int | None = None):
     """The chain case that matches the FEM bonded stage law for law.
 
-    Contact ``bonded`` over the same length, the FEM's clot material (Mooney-Rivlin
-    constants of ``setup.material``, or the case's materials), incompressible section
+    Contact ``bonded`` over the same length, the FEM's clot materials
+    (:func:`chain_materials`: the laws the deck is written with, so that a per-spring law
+    keeps its modulus when the slice count changes), incompressible section
     (Cauchy stress like the FEM's), quasi-static solver, and enough slices that the
     contact length falls on a slice face.
 
@@ -177,15 +233,13 @@ def like_for_like_case(case, setup: FemSetup, slices: int | None = None):
     -------
     Case
     """
-    from thrombosim.case.casefile import MaterialParameters, validate_case
+    from thrombosim.case.casefile import ContactParameters, validate_case
 
-    materials = case.materials
-    if setup.material in PAPER_MOONEY_RIVLIN:
-        c10, c01 = PAPER_MOONEY_RIVLIN[setup.material]
-        materials = (MaterialParameters(model="mooney-rivlin", c10=c10, c01=c01),)
+    materials = chain_materials(case, setup)
     n = slices or _slices_on_contact(case.clot.length, case.contact.length, 40)
     clot = replace(case.clot, slices=n, section="incompressible")
-    contact = replace(case.contact, model="bonded")
+    # a fresh bonded contact: the press-fit / resistive-force fields do not apply to it
+    contact = ContactParameters(model="bonded", length=case.contact.length)
     solver = replace(case.solver, method="quasi-static")
     out = replace(case, name=f"{case.name}-bonded-chain", clot=clot, materials=materials,
                   contact=contact, solver=solver)

@@ -5,7 +5,8 @@
 case (:func:`~thrombosim.fem.case_model.like_for_like_case`: bonded over the same
 length, the FEM's Mooney-Rivlin law, incompressible section, quasi-static) through
 :func:`thrombosim.simulate`, and tabulates elongation and stresses at the FEM's peak load
-with relative differences, next to the paper's Figure 14 values.
+with relative differences, next to the paper's Figure 14 values. :func:`write_comparison`
+writes the table (``comparison.json``, ``comparison.csv``) into a folder.
 """
 
 from __future__ import annotations
@@ -18,8 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
+from thrombosim.cli_common import dumps
+from thrombosim.errors import ParameterError
 from thrombosim.fem.case_model import like_for_like_case
 from thrombosim.fem.options import FemSetup
+from thrombosim.output.policy import result_command
 
 log = logging.getLogger(__name__)
 
@@ -96,37 +100,95 @@ def chain_at_fem_loads(case, setup: FemSetup, forces: np.ndarray) -> dict[str, n
             "slices": chain_case.clot.slices, "chain_case": chain_case.name}
 
 
+#: Keys of ``summary.json`` that :func:`compare_run` reads, per stage.
+_SUMMARY_KEYS = ("stage", "element_size_mm", "nodes", "elements", "ccx_time_s")
+_BONDED_KEYS = ("max_von_mises_free_kPa", "max_von_mises_stress_kPa",
+                "mid_free_axial_stress_kPa")
+_HISTORY_COLUMNS = ("force_N", "elongation_mm", "max_von_mises_free_kPa")
+
+
+def _not_a_result(fem_dir: str | Path, hint: str) -> ParameterError:
+    return ParameterError("fem_dir", str(fem_dir), "a folder written by `thrombosim fem`",
+                          hint=hint)
+
+
+def read_fem_dir(fem_dir: str | Path) -> dict:
+    """Check that ``fem_dir`` is a FEM result folder and read its ``summary.json``.
+
+    Raises
+    ------
+    ParameterError
+        Naming the folder and what is wrong with it (missing, a file, another command's
+        result, a missing or unreadable ``summary.json`` / ``case.toml`` / ``history.csv``).
+    """
+    folder = Path(fem_dir)
+    if not folder.exists():
+        raise _not_a_result(fem_dir, "no such folder")
+    if not folder.is_dir():
+        raise _not_a_result(fem_dir, "it is a file")
+    owner = result_command(folder)
+    if owner not in (None, "fem"):
+        raise _not_a_result(fem_dir, f"it holds a result of 'thrombosim {owner}'")
+    missing = [n for n in ("summary.json", "case.toml") if not (folder / n).is_file()]
+    if missing:
+        raise _not_a_result(fem_dir, "it has no " + " and no ".join(missing))
+    try:
+        summary = json.loads((folder / "summary.json").read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise _not_a_result(fem_dir, f"summary.json cannot be read: {exc}") from None
+    if not isinstance(summary, dict):
+        raise _not_a_result(fem_dir, "summary.json is not a table of results")
+    keys = _SUMMARY_KEYS + (_BONDED_KEYS if summary.get("stage") == "bonded" else ())
+    absent = [k for k in keys if k not in summary]
+    if absent:
+        raise _not_a_result(fem_dir, "summary.json lacks " + ", ".join(absent))
+    if summary["stage"] == "bonded" and not (folder / "history.csv").is_file():
+        raise _not_a_result(fem_dir, "it has no history.csv")
+    return summary
+
+
 def _read_history(folder: Path) -> dict[str, np.ndarray]:
-    with open(folder / "history.csv", newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    return {k: np.array([float(r[k]) if r[k] else np.nan for r in rows]) for k in rows[0]}
+    try:
+        with open(folder / "history.csv", newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        hist = {k: np.array([float(r[k]) if r[k] else np.nan for r in rows])
+                for k in _HISTORY_COLUMNS}
+    except (OSError, UnicodeDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise _not_a_result(folder, f"history.csv cannot be read: {exc}") from None
+    if not rows:
+        raise _not_a_result(folder, "history.csv has no rows")
+    return hist
 
 
-def compare_run(fem_dir: str | Path, write: bool = True) -> dict:
+def compare_run(fem_dir: str | Path) -> dict:
     """Compare a FEM result folder with the chain model and the paper.
 
     Parameters
     ----------
     fem_dir : str or Path
         Folder written by :func:`~thrombosim.fem.pipeline.run_fem` (needs ``summary.json``,
-        ``history.csv`` and ``case.toml``).
-    write : bool
-        Also write ``comparison.json`` and ``comparison.csv`` into the folder.
+        ``history.csv`` and ``case.toml``); it is only read.
 
     Returns
     -------
     dict
         ``rows`` (quantity, unit, chain, fem, relative difference fem vs chain, paper
-        chain, paper FEM, note), ``history`` (per load level), ``notes``.
+        chain, paper FEM, note), ``history`` (per load level), ``notes``; ``fem_dir`` is
+        the folder's name (never an absolute path).
+
+    Raises
+    ------
+    ParameterError
+        If ``fem_dir`` is not a readable FEM result folder.
     """
     import thrombosim
 
     folder = Path(fem_dir)
-    summary = json.loads((folder / "summary.json").read_text())
-    setup = FemSetup.from_mapping(summary.get("setup", {}))
+    summary = read_fem_dir(folder)
+    setup = FemSetup.from_mapping(summary.get("setup", {}), path="summary.json setup")
     case = thrombosim.load_case(folder / "case.toml")
     if summary["stage"] != "bonded":
-        return _compare_contact(folder, summary, case, write)
+        return _compare_contact(folder, summary, case)
     hist = _read_history(folder)
     forces = hist["force_N"]
     chain = chain_at_fem_loads(case, setup, forces)
@@ -146,7 +208,7 @@ def compare_run(fem_dir: str | Path, write: bool = True) -> dict:
              summary["mid_free_axial_stress_kPa"], None, None, "stress_mid"),
     ]
     out = {
-        "fem_dir": str(folder), "case": case.name, "stage": summary["stage"],
+        "fem_dir": _folder_name(folder), "case": case.name, "stage": summary["stage"],
         "material": setup.material, "element_size_mm": summary["element_size_mm"],
         "nodes": summary["nodes"], "elements": summary["elements"],
         "ccx_time_s": summary["ccx_time_s"], "chain_slices": chain["slices"],
@@ -158,9 +220,12 @@ def compare_run(fem_dir: str | Path, write: bool = True) -> dict:
                     (chain["von_mises"] / 1e3).tolist()},
         "notes": {k: EXPLANATIONS[k] for k in ("paper",)},
     }
-    if write:
-        _write_comparison(folder, out)
     return out
+
+
+def _folder_name(folder: Path) -> str:
+    """The name of a folder as stored in a comparison (never an absolute path)."""
+    return Path(folder).resolve().name
 
 
 EXPLANATIONS.update({
@@ -183,7 +248,7 @@ EXPLANATIONS.update({
 })
 
 
-def _compare_contact(folder: Path, summary: dict, case, write: bool) -> dict:
+def _compare_contact(folder: Path, summary: dict, case) -> dict:
     """Contact stage: FEM sliding force vs the chain's Lame resistive force."""
     from thrombosim.fem.case_model import lame_resistive_force
 
@@ -195,7 +260,7 @@ def _compare_contact(folder: Path, summary: dict, case, write: bool) -> dict:
              summary.get("mean_contact_pressure_from_slide_kPa"), None, None, "pressure"),
     ]
     out = {
-        "fem_dir": str(folder), "case": case.name, "stage": summary["stage"],
+        "fem_dir": _folder_name(folder), "case": case.name, "stage": summary["stage"],
         "material": summary.get("setup", {}).get("material", "case"),
         "element_size_mm": summary["element_size_mm"], "nodes": summary["nodes"],
         "elements": summary["elements"], "ccx_time_s": summary["ccx_time_s"],
@@ -205,20 +270,26 @@ def _compare_contact(folder: Path, summary: dict, case, write: bool) -> dict:
                     "pull_force_N": summary.get("pull_force_N")},
         "notes": {"paper": EXPLANATIONS["paper_force"]},
     }
-    if write:
-        _write_comparison(folder, out)
     return out
 
 
-def _write_comparison(folder: Path, out: dict) -> None:
-    (folder / "comparison.json").write_text(json.dumps(out, indent=2) + "\n")
-    with open(folder / "comparison.csv", "w", newline="") as fh:
+def write_comparison(out: dict, folder: str | Path) -> list[Path]:
+    """Write ``comparison.json`` (strict JSON) and ``comparison.csv`` into ``folder``.
+
+    ``folder`` must exist; commands pass the temporary folder of
+    :func:`thrombosim.output.policy.atomic_output_dir`.
+    """
+    folder = Path(folder)
+    files = [folder / "comparison.json", folder / "comparison.csv"]
+    files[0].write_text(dumps(out) + "\n")
+    with open(files[1], "w", newline="") as fh:
         w = csv.writer(fh)
         keys = ("quantity", "unit", "chain", "fem", "fem_vs_chain", "paper_chain",
                 "paper_fem", "note")
         w.writerow(keys)
         for r in out["rows"]:
             w.writerow([r[k] for k in keys])
+    return files
 
 
 def _row(name, unit, chain, fem, paper_chain, paper_fem, key) -> dict:
@@ -237,7 +308,7 @@ def format_table(comparison: dict) -> str:
             f"{'paper ch.':>9s} {'paper FEM':>9s}")
     lines = [f"case {comparison['case']}, stage {comparison['stage']}, material "
              f"{comparison['material']}, {comparison['nodes']} nodes / {comparison['elements']}"
-             f" C3D10, ccx {comparison['ccx_time_s']:.1f} s, chain N = "
+             f" C3D10, ccx {comparison['ccx_time_s'] or 0:.1f} s, chain N = "
              f"{comparison['chain_slices']}, peak force {comparison['peak_force_N'] or 0:.4g} N",
              head, "-" * len(head)]
 

@@ -1,7 +1,7 @@
 """Consistent nodal forces of surface tractions on 6-node triangles.
 
 The suction is applied as a fixed-direction force (a follower pressure diverges for soft
-clots, issue 4): the total force F is spread over the proximal face as a uniform traction
+clots): the total force F is spread over the proximal face as a uniform traction
 F / A_h, and a torque T as the elastic torsion shear traction tau = T r / J_h, where A_h
 and J_h are the area and polar moment of the meshed (polygonal) face, so that the nodal
 forces add up to F and T exactly. Nodal forces are the consistent ones,

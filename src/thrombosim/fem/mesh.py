@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from thrombosim.case.units import si_to
+from thrombosim.engines import import_gmsh
 from thrombosim.errors import ExternalToolError, SolverError
 
 log = logging.getLogger(__name__)
@@ -130,16 +131,6 @@ class TetMesh:
         return self.nodes[self.elements[:, :4]].mean(axis=1)
 
 
-def _import_gmsh():
-    try:
-        import gmsh
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ExternalToolError(
-            "gmsh", "the Python package 'gmsh' is needed for the FEM stages: "
-            "pip install 'thrombosim[fem]' (or pip install gmsh)") from exc
-    return gmsh
-
-
 def _surfaces_in_box(gmsh, box: tuple[float, ...]) -> list[int]:
     return [tag for dim, tag in gmsh.model.getEntitiesInBoundingBox(*box, 2)]
 
@@ -168,7 +159,7 @@ def build_mesh(geometry: MeshGeometry, size: float, artery_size: float | None = 
     TetMesh
         Coordinates in [m], elements in C3D10 order, sets named as in :class:`TetMesh`.
     """
-    gmsh = _import_gmsh()
+    gmsh = import_gmsh("fem")
     g = geometry
     scale = si_to(1.0, "mm")  # mesh in mm: gmsh's tolerances are absolute
     L, r, Lc = g.clot_length * scale, 0.5 * g.clot_diameter * scale, g.contact_length * scale

@@ -5,15 +5,15 @@ without a unit (SolidWorks' default unit for them depends on the unit system of 
 study). Both readings are exposed:
 
 - ``paper-kPa`` (C10 = 4 kPa, C01 = 2.5 kPa; E = 6 (C10 + C01) = 39 kPa): the default
-  for paper comparisons, because (1) measured clot moduli are of kPa order (tens of kPa,
-  PHYSICS.md 8), (2) the paper's own Table 2 puts the clot modulus for the Lame estimate
-  at 0.06 MPa = 60 kPa, the same order, and (3) the paper's 1.68 mm elongation at 30 kPa
+  for paper comparisons, because (1) measured clot moduli are of kPa order (tens of
+  kPa), (2) the paper's own Table 2 puts the clot modulus for the Lame estimate at
+  0.06 MPa = 60 kPa, the same order, and (3) the paper's 1.68 mm elongation at 30 kPa
   needs an equivalent modulus of about 70-180 kPa (free length 4-10 mm), within a factor
   2-5 of 39 kPa, while the MPa reading is 200-500 times too stiff.
 - ``paper-MPa`` (4 MPa, 2.5 MPa; E = 39 MPa): the literal SI-mm reading; gives elongations
   of microns under the paper's loads.
 
-Neither reproduces the paper's 1.68 mm exactly (issue 4); ``compare`` reports both.
+Neither reproduces the paper's 1.68 mm exactly; ``compare`` reports both.
 """
 
 from __future__ import annotations

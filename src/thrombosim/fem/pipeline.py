@@ -10,25 +10,28 @@ deck -> ``ccx`` run -> .dat results) and writes, into a fresh output folder:
 - ``clot.vtu``: mesh, displacement and element stresses at the last time (ParaView);
 - ``ccx/``: the deck, CalculiX's .dat/.frd/.sta and its log.
 
-Everything is written to a temporary sibling folder first and renamed at the end, so a
-failed run never leaves a half-written result folder.
+The output folder follows the shared output policy (:mod:`thrombosim.output.policy`): it is
+checked before anything is meshed, written under a temporary name and renamed into place
+when complete, so a failed run never leaves a half-written result folder and never
+replaces anything but a previous ``fem`` result (and that only with ``overwrite``). Every
+engine the run needs (CalculiX, gmsh, meshio for the VTU file) is checked before meshing.
 """
 
 from __future__ import annotations
 
 import csv
-import json
 import logging
 import math
-import os
-import shutil
 import tempfile
 import time
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
+from thrombosim.cli_common import dumps
+from thrombosim.engines import import_gmsh, import_optional
 from thrombosim.fem.case_model import model_from_case
 from thrombosim.fem.deck import fixed_set, load_amplitude, write_deck
 from thrombosim.fem.mesh import TetMesh, build_mesh, check_jacobians
@@ -36,6 +39,7 @@ from thrombosim.fem.model import FemModel
 from thrombosim.fem.options import FemSetup
 from thrombosim.fem.results import ClotHistory, clot_history, write_vtu
 from thrombosim.fem.runner import find_ccx, run_ccx
+from thrombosim.output.policy import atomic_output_dir, check_output_dir
 
 log = logging.getLogger(__name__)
 
@@ -179,7 +183,7 @@ def _material_summary(zone) -> dict:
 
 def _write_outputs(folder: Path, result: FemResult, case) -> None:
     h, model = result.history, result.model
-    (folder / "summary.json").write_text(json.dumps(result.summary, indent=2) + "\n")
+    (folder / "summary.json").write_text(dumps(result.summary) + "\n")
     free = free_zone_mask(result.mesh, model, h.elements)
     force = h.load_factor * model.force if h.pull_force is None else h.pull_force
     with open(folder / "history.csv", "w", newline="") as fh:
@@ -203,7 +207,9 @@ def _write_outputs(folder: Path, result: FemResult, case) -> None:
         for x, v, s in zip(prof["x"], prof["von_mises"], prof["axial_stress"], strict=True):
             w.writerow([f"{x * 1e3:.6g}", f"{v / 1e3:.6g}", f"{s / 1e3:.6g}"])
     if case is not None:
-        (folder / "case.toml").write_text(case.to_toml())
+        from thrombosim.output.files import write_case
+
+        write_case(case, folder)  # self-contained: a suction table is copied beside it
     write_vtu(folder / "clot.vtu", result.mesh, h)
 
 
@@ -227,7 +233,7 @@ def run_model(model: FemModel, setup: FemSetup, work_dir: str | Path,
     FemResult
         With ``out_dir`` unset.
     """
-    find_ccx()  # fail before meshing if CalculiX is missing
+    check_engines(vtu=False)  # fail before meshing if an engine is missing
     work_dir = Path(work_dir)
     t0 = time.perf_counter()
     size = setup.clot_element_size
@@ -248,8 +254,28 @@ def run_model(model: FemModel, setup: FemSetup, work_dir: str | Path,
     return FemResult(model=model, mesh=mesh, history=history, summary=summary)
 
 
+def check_engines(vtu: bool = True) -> None:
+    """Check every engine a FEM run needs, before anything is meshed.
+
+    Parameters
+    ----------
+    vtu : bool
+        Also check meshio, which writes ``clot.vtu`` into a result folder.
+
+    Raises
+    ------
+    ExternalToolError
+        Naming what to install: ``ccx`` (CalculiX), the gmsh or the meshio package.
+    """
+    find_ccx()
+    import_gmsh("fem")
+    if vtu:
+        import_optional("meshio", "fem", hint="it writes clot.vtu")
+
+
 def run_fem(case, setup: FemSetup | None = None, out_dir: str | Path | None = None,
-            overwrite: bool = False, model: FemModel | None = None) -> FemResult:
+            overwrite: bool = False, model: FemModel | None = None,
+            inputs: Iterable[str | Path] = ()) -> FemResult:
     """Run the FEM check of a case and write its results.
 
     Parameters
@@ -259,12 +285,14 @@ def run_fem(case, setup: FemSetup | None = None, out_dir: str | Path | None = No
     setup : FemSetup, optional
         Stage, mesh, threads, timeout (default :class:`FemSetup`).
     out_dir : str or Path, optional
-        Result folder; created whole at the end (temporary sibling until then). Without
-        it, the run happens in a temporary folder that is deleted.
+        Result folder, under the shared output policy (checked before meshing, written
+        atomically). Without it, the run happens in a temporary folder that is deleted.
     overwrite : bool
-        Replace an existing ``out_dir``.
+        Replace ``out_dir`` if it holds a previous ``fem`` result.
     model : FemModel, optional
         Inputs to use instead of :func:`~thrombosim.fem.case_model.model_from_case`.
+    inputs : iterable of path
+        Files the run reads (the case file): a folder holding one is never replaced.
 
     Returns
     -------
@@ -272,26 +300,25 @@ def run_fem(case, setup: FemSetup | None = None, out_dir: str | Path | None = No
 
     Raises
     ------
-    FileExistsError
-        ``out_dir`` exists and ``overwrite`` is off.
+    OutputPathError
+        ``out_dir`` may not receive the results (exists and is not a previous ``fem``
+        result, or ``overwrite`` is off, or cannot be written).
     ExternalToolError
-        gmsh or ccx missing, or the run failed (with CalculiX's output tail).
+        gmsh, meshio or ccx missing, or the run failed (with CalculiX's output tail).
     """
     setup = setup or FemSetup()
     model = model or model_from_case(case, setup)
+    if out_dir is not None:
+        check_output_dir(out_dir, "fem", overwrite, inputs)
+    check_engines(vtu=out_dir is not None)
     if model.stage == "dynamic":
         log.warning("FEM stage 'dynamic' is experimental: the *DYNAMIC deck is written but "
-                    "has not been validated (issue 4)")
+                    "has not been validated against an independent solution")
     title = f"thrombosim {getattr(case, 'name', 'case')} stage={model.stage}"
     if out_dir is None:
         with tempfile.TemporaryDirectory(prefix="thrombosim-fem-") as tmp:
             return run_model(model, setup, tmp, title)
-    out_dir = Path(out_dir)
-    if out_dir.exists() and not overwrite:
-        raise FileExistsError(f"{out_dir} exists (use overwrite=True / --overwrite)")
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
-    try:
+    with atomic_output_dir(out_dir, "fem", overwrite, inputs) as tmp:
         (tmp / "ccx").mkdir()
         result = run_model(model, setup, tmp / "ccx", title)
         result.summary["setup"] = _setup_dict(setup)
@@ -303,13 +330,7 @@ def run_fem(case, setup: FemSetup | None = None, out_dir: str | Path | None = No
             result.summary["lame_pressure_kPa"] = lame["pressure_Pa"] / 1e3
             result.summary["lame_resistive_force_N"] = lame["resistive_force_N"]
         _write_outputs(tmp, result, case)
-        if out_dir.exists():
-            shutil.rmtree(out_dir)
-        os.replace(tmp, out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    result.out_dir = out_dir
+    result.out_dir = Path(out_dir)
     return result
 
 

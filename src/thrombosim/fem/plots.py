@@ -58,8 +58,24 @@ def plot_axis_stress(fem_dir: str | Path, ax=None):
     return ax
 
 
-def save_comparison_figures(comparison: dict, folder: str | Path) -> list[Path]:
-    """Write ``comparison.png`` (elongation and stress vs load) and ``axis_stress.png``."""
+def save_comparison_figures(comparison: dict, folder: str | Path,
+                            fem_dir: str | Path | None = None) -> list[Path]:
+    """Write ``comparison.png`` (elongation and stress vs load) and ``axis_stress.png``.
+
+    Parameters
+    ----------
+    comparison : dict
+        A bonded-stage comparison (:func:`~thrombosim.fem.compare.compare_run`).
+    folder : str or Path
+        Existing folder the PNG files are written into.
+    fem_dir : str or Path, optional
+        The FEM result folder (its ``axis_stress.csv``); default ``folder``.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -75,7 +91,7 @@ def save_comparison_figures(comparison: dict, folder: str | Path) -> list[Path]:
     fig.savefig(out[0], dpi=120)
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(6, 4))
-    plot_axis_stress(folder, ax)
+    plot_axis_stress(folder if fem_dir is None else fem_dir, ax)
     fig.tight_layout()
     fig.savefig(out[1], dpi=120)
     plt.close(fig)

@@ -10,7 +10,6 @@ the coarse, medium and fine meshes, the like-for-like chain once, and writes
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import shutil
 import sys
@@ -26,7 +25,7 @@ def paper_case(length: str = "10 mm", contact_length: str = "6 mm", pressure: st
 
     return case_from_dict({
         "case": {"name": f"paper-{length.replace(' ', '')}-bonded",
-                 "description": "seed paper clot for the FEM check (issue 4)"},
+                 "description": "the paper's clot for the FEM check"},
         "clot": {"length": length, "diameter": "3 mm", "slices": 40, "poisson_ratio": 0.49,
                  "material": {"model": "mooney-rivlin", "c10": "4 kPa", "c01": "2.5 kPa"}},
         "contact": {"model": "bonded", "length": contact_length},
@@ -96,7 +95,7 @@ def contact_slide(out_dir: Path, length: str = "10 mm", mesh: str = "coarse",
     force into ``out_dir``.
     """
     from thrombosim.case.casefile import with_overrides
-    from thrombosim.fem.compare import compare_run
+    from thrombosim.fem.compare import compare_run, write_comparison
     from thrombosim.fem.options import FemSetup
     from thrombosim.fem.pipeline import run_fem
 
@@ -109,6 +108,8 @@ def contact_slide(out_dir: Path, length: str = "10 mm", mesh: str = "coarse",
         shutil.rmtree(tmp)
     run_fem(case, setup, tmp)
     comparison = compare_run(tmp)
+    comparison["fem_dir"] = out_dir.name  # a name, never a path of this machine
+    write_comparison(comparison, tmp)
     shutil.rmtree(tmp / "ccx")
     (tmp / "clot.vtu").unlink()
     if out_dir.exists():
@@ -119,6 +120,8 @@ def contact_slide(out_dir: Path, length: str = "10 mm", mesh: str = "coarse",
 
 def main(argv: list[str] | None = None) -> int:
     """Command line of the reference generator (see module docstring)."""
+    from thrombosim.cli_common import dumps
+
     p = argparse.ArgumentParser(prog="python -m thrombosim.fem.reference")
     p.add_argument("what", choices=["bonded-convergence", "contact-slide"])
     p.add_argument("--mesh", default="coarse", help="contact-slide: mesh level")
@@ -140,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
     data["command"] = command
     name = f"bonded-convergence-{args.length.replace(' ', '')}.json"
     tmp = out / f".{name}.tmp"
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
+    tmp.write_text(dumps(data) + "\n")
     tmp.replace(out / name)
     return 0
 

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from thrombosim.case.units import parse_quantity
+from thrombosim.engines import import_optional
 from thrombosim.errors import ExternalToolError
 from thrombosim.fem.deck import DECK_UNITS, DeckUnits
 from thrombosim.fem.mesh import TetMesh
@@ -243,11 +244,7 @@ def write_vtu(path: str | Path, mesh: TetMesh, history: ClotHistory, index: int 
     index : int
         Output time index (default: last).
     """
-    try:
-        import meshio
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ExternalToolError("meshio", "VTU output needs meshio: pip install "
-                                "'thrombosim[fem]'") from exc
+    meshio = import_optional("meshio", "fem", hint="for the VTU output")
     cells = mesh.elements[history.elements]
     # VTK's quadratic tetra orders the mid-side nodes like C3D10 (01, 12, 20, 03, 13, 23)
     vm = history.element_von_mises[index]

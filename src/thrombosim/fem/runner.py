@@ -3,19 +3,17 @@
 CalculiX buffers its .dat output, so a killed run loses it: runs are bounded by the
 increment limit in the deck first, and by a wall-clock timeout only as a guard. A failed,
 diverged or timed-out run raises :class:`~thrombosim.errors.ExternalToolError` carrying the
-last lines of CalculiX's output.
+last lines of CalculiX's output (through :func:`thrombosim.engines.run_logged`).
 """
 
 from __future__ import annotations
 
 import logging
-import os
-import shutil
-import subprocess
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from thrombosim.engines import environment, log_tail, require_executable, run_logged
 from thrombosim.errors import ExternalToolError
 
 log = logging.getLogger(__name__)
@@ -25,7 +23,7 @@ CCX_INSTALL_HINT = ("CalculiX is needed for the FEM stages: install the Debian p
                     "executable on PATH")
 
 #: Phrases in CalculiX's output that mean the step did not finish.
-_FAILURE_MARKERS = (
+FAILURE_MARKERS = (
     "*ERROR", "nonpositive jacobian", "increment size smaller than minimum",
     "too many cutbacks", "maximum number of increments reached", "Job aborted",
 )
@@ -55,15 +53,7 @@ class RunInfo:
 
 def find_ccx(executable: str = "ccx") -> str:
     """Full path of the CalculiX executable, or raise naming the package to install."""
-    path = shutil.which(executable)
-    if path is None:
-        raise ExternalToolError("ccx", f"'{executable}' not found on PATH. {CCX_INSTALL_HINT}")
-    return path
-
-
-def tail(text: str, lines: int = 30) -> str:
-    """Last ``lines`` lines of ``text``."""
-    return "\n".join(text.rstrip().splitlines()[-lines:])
+    return require_executable(executable, CCX_INSTALL_HINT)
 
 
 def run_ccx(deck: str | Path, threads: int = 2, timeout: float = 600.0,
@@ -93,29 +83,24 @@ def run_ccx(deck: str | Path, threads: int = 2, timeout: float = 600.0,
     """
     exe = find_ccx(executable)
     deck = Path(deck)
-    env = dict(os.environ, OMP_NUM_THREADS=str(threads),
-               CCX_NPROC_EQUATION_SOLVER=str(threads), CCX_NPROC_RESULTS=str(threads))
+    env = environment(OMP_NUM_THREADS=str(threads), CCX_NPROC_EQUATION_SOLVER=str(threads),
+                      CCX_NPROC_RESULTS=str(threads))
     log_file = deck.with_suffix(".log")
     t0 = time.perf_counter()
     log.info("running %s %s with %d threads (timeout %.0f s)", exe, deck.stem, threads, timeout)
-    with open(log_file, "w") as fh:
-        try:
-            proc = subprocess.run([exe, "-i", deck.stem], cwd=deck.parent, env=env,
-                                  stdout=fh, stderr=subprocess.STDOUT, timeout=timeout,
-                                  check=False)
-        except subprocess.TimeoutExpired:
+    try:
+        run_logged([exe, "-i", deck.stem], log_file, timeout, "ccx", cwd=deck.parent, env=env,
+                   fatal_markers=FAILURE_MARKERS)
+    except ExternalToolError as exc:
+        if time.perf_counter() - t0 >= timeout:
             raise ExternalToolError(
-                "ccx", f"no result within the timeout of {timeout:g} s (raise the timeout, "
-                "coarsen the mesh or lower the increment limit)",
-                tail(log_file.read_text(errors="replace"))) from None
+                "ccx", f"no result within the timeout of {timeout:g} s (raise --timeout, "
+                "coarsen the mesh or lower the increment limit)", exc.output_tail) from None
+        raise
     wall = time.perf_counter() - t0
-    text = log_file.read_text(errors="replace")
-    failed = [m for m in _FAILURE_MARKERS if m.lower() in text.lower()]
-    if proc.returncode != 0 or failed:
-        what = f"exit code {proc.returncode}" + (f", reported {failed}" if failed else "")
-        raise ExternalToolError("ccx", f"the run of {deck.name} failed ({what})", tail(text))
-    if "Job finished" not in text:
-        raise ExternalToolError("ccx", f"the run of {deck.name} did not finish", tail(text))
+    if "Job finished" not in log_file.read_text(errors="replace"):
+        raise ExternalToolError("ccx", f"the run of {deck.name} did not finish",
+                                log_tail(log_file))
     increments = _count_increments(deck.with_suffix(".sta"))
     log.info("ccx finished in %.1f s (%d increments)", wall, increments)
     return RunInfo(wall_time=wall, threads=threads, increments=increments, log_file=log_file)

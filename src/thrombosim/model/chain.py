@@ -1,13 +1,13 @@
 """The clot as a chain of slices: masses on the slice faces, springs in the slices.
 
-Discretisation (PHYSICS.md 2-3, with one deliberate choice): the clot of length L is cut
+Discretisation (the paper's chain, with one deliberate choice): the clot of length L is cut
 into N slices of length l = L / N. Slice i (i = 0 proximal .. N-1 distal) is a spring
 between faces (nodes) i and i + 1; each face carries half the mass of each slice it
 bounds (the lumped-mass two-node bar element; e.g. Hughes, The Finite Element Method, 1987,
 on lumped mass matrices). This is the paper's chain of masses and springs
 with the end masses halved, so that static solutions are exact for any N
 (elongation F L / (E A) for a clamped bar, F L / (2 E A) under uniform friction) and the
-natural frequencies converge as 1/N^2 (the equal-mass chain of PHYSICS.md 7 converges as
+natural frequencies converge as 1/N^2 (the paper's equal-mass chain converges as
 1/N only; both spectra are tested).
 
 Each face has two degrees of freedom: the axial displacement u (positive towards the
@@ -30,7 +30,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from thrombosim.case.casefile import Case
+from thrombosim.errors import ParameterError
 from thrombosim.model import contact as contact_law
+from thrombosim.model.geometry import circle_area
 from thrombosim.model.loads import circuit_of, loaded_area, pressure_table, torsion_ratio
 from thrombosim.model.materials import MaterialLaw, material_law
 
@@ -106,6 +108,13 @@ class ChainModel:
     small_strain_modulus: np.ndarray
     notes: tuple[str, ...] = ()
     circuit: object = None
+    initial_velocity: float = 0.0
+    contact_time: float = 0.0
+
+    @property
+    def can_slide(self) -> bool:
+        """True when the clot is held by friction (it may slide), False when bonded."""
+        return not bool(np.any(self.fixed))
 
     @property
     def n_faces(self) -> int:
@@ -131,11 +140,6 @@ class ChainModel:
             force[..., sel], tangent[..., sel] = law.force(e[..., sel], self.slice_length,
                                                            self.area)
         return force, tangent
-
-    def strain_energy(self, u: np.ndarray) -> np.ndarray:
-        """Elastic energy of the axial springs [J] (summed over slices)."""
-        u = np.asarray(u, dtype=float)
-        return self.spring_energy(u[..., :-1] - u[..., 1:])
 
     def spring_energy(self, e: np.ndarray) -> np.ndarray:
         """Elastic energy [J] of the axial springs for elongations e [m], summed."""
@@ -178,11 +182,10 @@ class ChainModel:
         """
         if tangent is None:
             _, tangent = self.axial_forces(np.zeros(self.n_faces))
-        k = _chain_matrix(tangent)
         keep = ~self.fixed.copy()
         if clamped:
             keep[-1] = False
-        w2 = eigh(k[np.ix_(keep, keep)], np.diag(self.face_mass[keep]), eigvals_only=True)
+        w2 = chain_eigenvalues(tangent, self.face_mass, keep)
         w = np.sqrt(np.clip(w2, 0.0, None))
         if keep.all():
             w = w[1:]  # rigid-body mode
@@ -193,10 +196,11 @@ class ChainModel:
 
         Uses the largest tangent over the expected strain range, so it bounds the
         frequency of the deformed chain too (the stability limit of explicit steps).
+        O(N): one eigenvalue of a tridiagonal matrix, milliseconds for 5000 slices.
         """
-        k_ax, k_psi = self.stiffness_matrices()
-        w_ax = eigh(k_ax, np.diag(self.face_mass), eigvals_only=True)[-1]
-        w_psi = eigh(k_psi, np.diag(self.face_mass_psi), eigvals_only=True)[-1]
+        keep = np.ones(self.n_faces, dtype=bool)
+        w_ax = chain_eigenvalues(self.max_tangents(), self.face_mass, keep, which=-1)[0]
+        w_psi = chain_eigenvalues(self.k_psi, self.face_mass_psi, keep, which=-1)[0]
         return float(math.sqrt(max(w_ax, w_psi, 0.0)))
 
     def stable_time_step(self) -> float:
@@ -220,14 +224,49 @@ class ChainModel:
         return self.load_area * np.interp(times, self.pressure_times, self.pressure_values)
 
 
-def eigh(k: np.ndarray, m: np.ndarray, eigvals_only: bool = True) -> np.ndarray:
-    """Eigenvalues of K x = w^2 M x for a diagonal mass matrix M (ascending).
+def chain_eigenvalues(k: np.ndarray, mass: np.ndarray, keep: np.ndarray,
+                      which: int | None = None) -> np.ndarray:
+    """Eigenvalues w^2 of K x = w^2 M x of a spring chain, ascending [rad^2/s^2].
 
-    Symmetric scaling M^-1/2 K M^-1/2 and numpy's ``eigvalsh``: the same result as
-    ``scipy.linalg.eigh(k, m)`` without importing scipy at start-up.
+    Parameters
+    ----------
+    k : ndarray (N,)
+        Slice stiffnesses [N/m].
+    mass : ndarray (N+1,)
+        Face masses [kg] (diagonal M).
+    keep : ndarray of bool (N+1,)
+        Faces that move (held faces removed); they must be contiguous.
+    which : int, optional
+        Only the eigenvalue of this index (``-1``: the largest, ``1``: the first
+        non-rigid of a free chain).
+
+    Notes
+    -----
+    The symmetric scaling M^-1/2 K M^-1/2 of a chain is tridiagonal, so LAPACK's
+    tridiagonal solver (scipy.linalg.eigvalsh_tridiagonal) gives one eigenvalue in O(N):
+    5000 slices take milliseconds where the dense solver took minutes.
     """
-    s = 1.0 / np.sqrt(np.diag(m))
-    return np.linalg.eigvalsh(k * s[:, None] * s[None, :])
+    from scipy.linalg import eigvalsh_tridiagonal
+
+    idx = np.flatnonzero(keep)
+    if idx.size == 0:
+        return np.zeros(0)
+    if np.any(np.diff(idx) != 1):  # pragma: no cover - held faces are a distal block
+        raise ValueError("held faces must be contiguous")
+    kk = np.concatenate(([0.0], np.asarray(k, dtype=float), [0.0]))
+    lo, hi = idx[0], idx[-1]
+    diag = (kk[lo:hi + 1] + kk[lo + 1:hi + 2]) / mass[lo:hi + 1]
+    if idx.size == 1:
+        return diag.copy()
+    off = -kk[lo + 1:hi + 1] / np.sqrt(mass[lo:hi] * mass[lo + 1:hi + 1])
+    if not (np.all(np.isfinite(diag)) and np.all(np.isfinite(off))):
+        raise ParameterError("clot", "(slice stiffness / mass)", "slices whose stiffness-to-mass "
+                             "ratio is a finite number", hint="an extreme clot.diameter, "
+                             "clot.slices, density or modulus; check their units")
+    if which is None:
+        return eigvalsh_tridiagonal(diag, off)
+    j = which % idx.size
+    return eigvalsh_tridiagonal(diag, off, select="i", select_range=(j, j))
 
 
 def _chain_matrix(k: np.ndarray) -> np.ndarray:
@@ -251,7 +290,7 @@ def build_chain(case: Case) -> ChainModel:
     clot, contact = case.clot, case.contact
     n = clot.slices
     length = clot.length / n
-    area = math.pi * clot.diameter**2 / 4.0
+    area = circle_area(clot.diameter)
     radius = 0.5 * clot.diameter
     m_slice = clot.mass / n if clot.mass is not None else clot.density * area * length
     face_mass = np.full(n + 1, m_slice)
@@ -293,30 +332,9 @@ def build_chain(case: Case) -> ChainModel:
     s_face = clot.length - np.arange(n + 1) * length  # distance from the distal face
     lo = np.maximum(s_face - 0.5 * length, 0.0)
     hi = np.minimum(s_face + 0.5 * length, clot.length)
-    fixed = np.zeros(n + 1, dtype=bool)
-    q_s = q_k = 0.0
-    pressure = 0.0
-    mu_k = contact.friction_kinetic if contact.friction_kinetic is not None \
-        else contact.friction_static
-    if contact.model == "bonded":
-        fixed = s_face <= contact.length + 1e-9 * clot.length
-        fixed[-1] = True
-    elif contact.model == "press-fit":
-        e_inner = contact.clot_youngs_modulus
-        if e_inner is None:
-            e_inner = float(e0[-1])
-            notes.append(f"Lame formula with the clot's small-strain modulus "
-                         f"E_i = {e_inner / 1e3:.4g} kPa (distal slice)")
-        pressure = contact_law.press_fit_pressure(
-            contact.interference, clot.diameter, contact.artery_outer_diameter,
-            contact.artery_youngs_modulus, contact.artery_poisson_ratio, e_inner,
-            clot.poisson_ratio, contact.interference_convention)
-        q_s = contact_law.friction_per_length(pressure, clot.diameter, contact.friction_static)
-        q_k = contact_law.friction_per_length(pressure, clot.diameter, mu_k)
-    else:
-        q_s = contact.resistive_force / contact.length
-        ratio = mu_k / contact.friction_static if contact.friction_static > 0 else 1.0
-        q_k = q_s * ratio
+    wall = contact_law.wall_of(contact, clot, s_face, float(e0[-1]))
+    fixed, q_s, q_k, pressure = wall.fixed, wall.q_static, wall.q_kinetic, wall.pressure
+    notes += list(wall.notes)
     circuit = circuit_of(case)
     t_tab, p_tab = pressure_table(case, circuit)
     return ChainModel(
@@ -331,19 +349,22 @@ def build_chain(case: Case) -> ChainModel:
         contact_length=contact.length, contact_pressure=pressure,
         load_area=loaded_area(case, circuit), pressure_times=t_tab, pressure_values=p_tab,
         torsion_ratio=torsion_ratio(case), small_strain_modulus=e0, notes=tuple(notes),
-        circuit=circuit)
+        circuit=circuit, initial_velocity=clot.initial_velocity,
+        contact_time=case.suction.contact_time)
 
 
 def _first_frequency(k: np.ndarray, mass: np.ndarray) -> float:
     """First non-zero free-free frequency of a chain [rad/s]."""
-    w2 = eigh(_chain_matrix(k), np.diag(mass), eigvals_only=True)
-    return float(math.sqrt(max(w2[1], 1e-300))) if w2.size > 1 else 1.0
+    if mass.size < 2:
+        return 1.0
+    w2 = chain_eigenvalues(k, mass, np.ones(mass.size, dtype=bool), which=1)[0]
+    return float(math.sqrt(max(w2, 1e-300)))
 
 
 def equal_mass_fixed_free_frequencies(k: float, m: float, n: int) -> np.ndarray:
     """omega_j = 2 sqrt(k/m) sin((2j - 1) pi / (2 (2N + 1))) of N equal masses [rad/s].
 
-    The chain of PHYSICS.md 7 (N masses m, N springs k, fixed at one end).
+    The paper's equal-mass chain (N masses m, N springs k, fixed at one end).
     """
     j = np.arange(1, n + 1)
     return 2.0 * math.sqrt(k / m) * np.sin((2 * j - 1) * math.pi / (2 * (2 * n + 1)))
@@ -356,69 +377,3 @@ def lumped_fixed_free_frequencies(k: float, m: float, n: int) -> np.ndarray:
     """
     j = np.arange(1, n + 1)
     return 2.0 * math.sqrt(k / m) * np.sin((2 * j - 1) * math.pi / (4 * n))
-
-
-def derived_quantities(case: Case) -> list[tuple[str, float, str]]:
-    """Quantities derived from a case, for ``thrombosim show``: (label, value, unit).
-
-    Values are in the units named (mm, mg, N/mm, kPa, N, ms, Hz, m/s).
-    """
-    model = build_chain(case)
-    length, area = model.slice_length, model.area
-    k0 = model.small_strain_modulus * area / length
-    if any(law.per_spring for law in model.laws):
-        k0 = np.array([model.laws[j].force(np.zeros(1), length, area)[1][0]
-                       for j in model.law_index])
-    m_slice = 2.0 * model.face_mass[0]
-    total_mass = float(np.sum(model.face_mass))
-    volume = area * case.clot.length
-    rho = total_mass / volume
-    e_mean = float(np.mean(model.small_strain_modulus))
-    c = math.sqrt(e_mean / rho)
-    peak_p = float(np.max(model.pressure_values))
-    peak_f = peak_p * model.load_area
-    rest = np.zeros(model.n_faces)
-    w1 = model.natural_frequencies(clamped=True)
-    rows = [
-        ("slice length", length * 1e3, "mm"),
-        ("slice mass", m_slice * 1e6, "mg"),
-        ("clot mass", total_mass * 1e6, "mg"),
-        ("slice stiffness (min)", float(np.min(k0)) * 1e-3, "N/mm"),
-        ("slice stiffness (max)", float(np.max(k0)) * 1e-3, "N/mm"),
-        ("clot axial stiffness (slices in series)", 1e-3 / float(np.sum(1.0 / k0)), "N/mm"),
-        ("small-strain modulus (mean)", e_mean * 1e-3, "kPa"),
-        ("loaded area", model.load_area * 1e6, "mm^2"),
-        ("peak suction pressure", peak_p * 1e-3, "kPa"),
-        ("peak suction force", peak_f, "N"),
-        ("peak torque", model.torsion_ratio * peak_f * model.radius * 1e3, "N mm"),
-    ]
-    if case.contact.model == "press-fit":
-        rows.append(("press-fit pressure (Lame)", model.contact_pressure * 1e-3, "kPa"))
-    if case.contact.model != "bonded":
-        rows.append(("resistive force, static", float(np.sum(model.capacity(rest))), "N"))
-        rows.append(("resistive force, kinetic",
-                     float(np.sum(model.capacity(rest, static=False))), "N"))
-    else:
-        rows.append(("bonded faces", float(np.sum(model.fixed)), "-"))
-    rows += [
-        ("linear static elongation at peak force, distal face held",
-         peak_f * float(np.sum(1.0 / k0)) * 1e3, "mm"),
-        ("first natural frequency (distal face held)", float(w1[0]) / (2 * math.pi) if w1.size
-         else 0.0, "Hz"),
-        ("highest natural frequency", model.highest_frequency() / (2 * math.pi), "Hz"),
-        ("stability limit of the explicit step", model.stable_time_step() * 1e3, "ms"),
-        ("wave speed sqrt(E / rho)", c, "m/s"),
-        ("wave transit time L / c", case.clot.length / c * 1e3, "ms"),
-    ]
-    if model.circuit is not None:
-        circ = model.circuit
-        tau = circ.time_constants(corked=True)
-        rows += [
-            ("circuit: face area (catheter lumen)", circ.face_area * 1e6, "mm^2"),
-            ("circuit: resistance, source to tip", circ.total_resistance(corked=False)
-             * 1e-6 / 1e3, "kPa s/mL"),
-            ("circuit: open-tip steady flow", circ.steady_flow(corked=False) * 1e6, "mL/s"),
-            ("circuit: slowest time constant, corked", float(tau[0]), "s"),
-            ("circuit: fastest time constant, corked", float(tau[-1]) * 1e3, "ms"),
-        ]
-    return rows

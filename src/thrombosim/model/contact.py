@@ -4,15 +4,24 @@ References
 ----------
 Shigley's Mechanical Engineering Design, press and shrink fits (thick-walled cylinders):
 ``p = delta / ( (d/E_o) ((d_o^2 + d^2)/(d_o^2 - d^2) + nu_o) + (d/E_i) ((d^2 + d_i^2)/(d^2 - d_i^2)
-- nu_i) )`` with delta the diametral interference. The seed paper's Eq. 23 prints ``+ nu_i``
-and a numerator ``b`` (typos, PHYSICS.md 4); for a solid clot (d_i = 0) the inner term is
-``(d/E_i)(1 - nu_i)``.
+- nu_i) )`` with delta the diametral interference. The paper's Eq. 23 prints ``+ nu_i`` and a
+numerator ``b`` (typos); for a solid clot (d_i = 0) the inner term is ``(d/E_i)(1 - nu_i)``.
+
+The contact models of the case (:data:`thrombosim.case.laws.CONTACT_MODELS`) are turned
+into the wall of the chain by the builders registered in :data:`WALL_BUILDERS`.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
+import numpy as np
+
+from thrombosim.case.laws import CONTACT_MODELS
+from thrombosim.case.units import to_unit
 from thrombosim.errors import ParameterError
 
 
@@ -65,6 +74,90 @@ def resistive_force(pressure: float, diameter: float, coefficient: float,
     return friction_per_length(pressure, diameter, coefficient) * contact_length
 
 
-def overlap_length(lo: float, hi: float, zone_end: float, shift: float) -> float:
-    """Length of ``[lo + shift, hi + shift]`` inside the contact zone ``[0, zone_end]`` [m]."""
-    return max(0.0, min(hi + shift, zone_end) - max(lo + shift, 0.0))
+@dataclass(frozen=True)
+class Wall:
+    """The wall as the chain sees it: held faces, friction per length, press-fit pressure.
+
+    Attributes
+    ----------
+    fixed : ndarray of bool (N+1,)
+        Faces held (bonded contact).
+    q_static, q_kinetic : float
+        Friction capacity per unit contact length, static and kinetic [N/m].
+    pressure : float
+        Contact pressure of the press fit [Pa] (0 for the other models).
+    notes : tuple of str
+    """
+
+    fixed: np.ndarray
+    q_static: float = 0.0
+    q_kinetic: float = 0.0
+    pressure: float = 0.0
+    notes: tuple[str, ...] = ()
+
+
+WallBuilder = Callable[[Any, Any, np.ndarray, float], Wall]
+#: wall builders of the registered contact models
+WALL_BUILDERS: dict[str, WallBuilder] = {}
+
+
+def builds(name: str) -> Callable[[WallBuilder], WallBuilder]:
+    """Decorator registering the wall builder of the contact model ``name``."""
+    if name not in CONTACT_MODELS:  # pragma: no cover - programming error
+        raise KeyError(f"contact model {name!r} is not declared in thrombosim.case.laws")
+
+    def deco(fn: WallBuilder) -> WallBuilder:
+        WALL_BUILDERS[name] = fn
+        return fn
+
+    return deco
+
+
+def _kinetic(contact: Any) -> float:
+    return (contact.friction_kinetic if contact.friction_kinetic is not None
+            else contact.friction_static)
+
+
+@builds("bonded")
+def _bonded(contact: Any, clot: Any, s_face: np.ndarray, e_distal: float) -> Wall:
+    fixed = s_face <= contact.length + 1e-9 * clot.length
+    fixed[-1] = True
+    return Wall(fixed)
+
+
+@builds("press-fit")
+def _press_fit(contact: Any, clot: Any, s_face: np.ndarray, e_distal: float) -> Wall:
+    notes = ()
+    e_inner = contact.clot_youngs_modulus
+    if e_inner is None:
+        e_inner = e_distal
+        notes = (f"Lame formula with the clot's small-strain modulus "
+                 f"E_i = {to_unit(e_inner, 'kPa'):.4g} kPa (distal slice)",)
+    p = press_fit_pressure(contact.interference, clot.diameter, contact.artery_outer_diameter,
+                           contact.artery_youngs_modulus, contact.artery_poisson_ratio,
+                           e_inner, clot.poisson_ratio, contact.interference_convention)
+    return Wall(np.zeros(s_face.size, dtype=bool),
+                friction_per_length(p, clot.diameter, contact.friction_static),
+                friction_per_length(p, clot.diameter, _kinetic(contact)), p, notes)
+
+
+@builds("resistive-force")
+def _resistive(contact: Any, clot: Any, s_face: np.ndarray, e_distal: float) -> Wall:
+    q_s = contact.resistive_force / contact.length
+    ratio = _kinetic(contact) / contact.friction_static if contact.friction_static > 0 else 1.0
+    return Wall(np.zeros(s_face.size, dtype=bool), q_s, q_s * ratio)
+
+
+def wall_of(contact: Any, clot: Any, s_face: np.ndarray, e_distal: float) -> Wall:
+    """The wall of a validated contact section (through :data:`WALL_BUILDERS`).
+
+    Parameters
+    ----------
+    contact, clot : sections
+        ``case.contact`` and ``case.clot``.
+    s_face : ndarray (N+1,)
+        Distance of each face from the distal face [m].
+    e_distal : float
+        Small-strain modulus of the distal slice [Pa] (Lame's inner modulus by default).
+    """
+    return WALL_BUILDERS[contact.model](contact, clot, np.asarray(s_face), e_distal)

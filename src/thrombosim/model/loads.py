@@ -2,20 +2,15 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from thrombosim.case.casefile import Case, suction_table
+from thrombosim.model.geometry import circle_area
 
 
 def circuit_of(case: Case):
     """The :class:`~thrombosim.suction.Circuit` of a ``circuit`` profile, or ``None``."""
-    if case.suction.profile != "circuit":
-        return None
-    from thrombosim.suction import Circuit
-
-    return Circuit.from_mapping(case.circuit, "circuit")
+    return case.circuit if case.suction.profile == "circuit" else None
 
 
 def loaded_area(case: Case, circuit=None) -> float:
@@ -26,10 +21,10 @@ def loaded_area(case: Case, circuit=None) -> float:
     """
     s = case.suction
     if s.loaded_area == "clot-face":
-        return math.pi * case.clot.diameter**2 / 4.0
+        return circle_area(case.clot.diameter)
     if s.catheter_inner_diameter is None:
         return (circuit or circuit_of(case)).face_area
-    return math.pi * s.catheter_inner_diameter**2 / 4.0
+    return circle_area(s.catheter_inner_diameter)
 
 
 def torsion_ratio(case: Case) -> float:

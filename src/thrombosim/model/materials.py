@@ -1,7 +1,7 @@
 """Clot material laws: engineering stress-strain, and the paper's raw spring.
 
 The slice spring of the chain carries the axial force ``N = A0 * sigma(eps)`` with
-``eps = e / l`` (PHYSICS.md 3), so that refinement in N converges to the continuum bar.
+``eps = e / l``, so that refinement in N converges to the continuum bar.
 The paper's own input, a force-displacement curve per spring whatever N is, is kept as
 the ``paper-spring`` law (``N = f(e)``), which does not converge in N.
 
@@ -30,14 +30,17 @@ Tested against the root of P(lambda) = F / A0 (tests/validation/test_statics.py)
 
 from __future__ import annotations
 
-import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numba
 import numpy as np
 
-from thrombosim.case.casefile import MaterialParameters
+from thrombosim.case.laws import MATERIAL_LAWS
+from thrombosim.case.units import to_unit
 from thrombosim.errors import ParameterError
+from thrombosim.model.geometry import circle_area
 
 LINEAR, TABLE, MOONEY_RIVLIN, PAPER_SPRING, PAPER_TABLE = 0, 1, 2, 3, 4
 _MIN_STRETCH = 1e-3
@@ -222,44 +225,82 @@ def _odd_extend(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray(x), np.ascontiguousarray(y)
 
 
-def material_law(m: MaterialParameters, path: str = "clot.material") -> MaterialLaw:
-    """Build the kernel law of a validated material section.
+_EMPTY = np.zeros(2)
+# a validated ``[clot.material]`` section (thrombosim.case.casefile.MaterialParameters);
+# typed loosely so that the model layer does not import the case layer back
+MaterialSection = Any
+LawBuilder = Callable[[MaterialSection, str], MaterialLaw]
+#: kernel builders of the registered material laws (:data:`thrombosim.case.laws.MATERIAL_LAWS`)
+LAW_BUILDERS: dict[str, LawBuilder] = {}
+
+
+def builds(name: str) -> Callable[[LawBuilder], LawBuilder]:
+    """Decorator registering the kernel builder of the material law ``name``."""
+    if name not in MATERIAL_LAWS:  # pragma: no cover - programming error
+        raise KeyError(f"material law {name!r} is not declared in thrombosim.case.laws")
+
+    def deco(fn: LawBuilder) -> LawBuilder:
+        LAW_BUILDERS[name] = fn
+        return fn
+
+    return deco
+
+
+@builds("linear")
+def _linear(m: MaterialSection, path: str) -> MaterialLaw:
+    return MaterialLaw(LINEAR, m.youngs_modulus, 0.0, _EMPTY, _EMPTY, False,
+                       f"linear E = {to_unit(m.youngs_modulus, 'kPa'):g} kPa")
+
+
+@builds("mooney-rivlin")
+def _mooney_rivlin(m: MaterialSection, path: str) -> MaterialLaw:
+    return MaterialLaw(MOONEY_RIVLIN, m.c10, m.c01, _EMPTY, _EMPTY, False,
+                       f"Mooney-Rivlin C10 = {to_unit(m.c10, 'kPa'):g} kPa, "
+                       f"C01 = {to_unit(m.c01, 'kPa'):g} kPa")
+
+
+@builds("table")
+def _table(m: MaterialSection, path: str) -> MaterialLaw:
+    x, y = _odd_extend(np.asarray(m.strain), np.asarray(m.stress))
+    return MaterialLaw(TABLE, 0.0, 0.0, x, y, False, f"table of {len(m.strain)} points")
+
+
+@builds("specimen")
+def _specimen(m: MaterialSection, path: str) -> MaterialLaw:
+    strain = np.asarray(m.displacement) / m.specimen_length
+    stress = np.asarray(m.force) / circle_area(m.specimen_diameter)
+    if strain.max() > 20:
+        raise ParameterError(f"{path}.displacement", list(m.displacement),
+                             "strains below 20 (check specimen_length)")
+    x, y = _odd_extend(strain, stress)
+    return MaterialLaw(TABLE, 0.0, 0.0, x, y, False, f"specimen table of {len(m.force)} points")
+
+
+@builds("paper-spring")
+def _paper_spring(m: MaterialSection, path: str) -> MaterialLaw:
+    if m.force is not None:
+        x, y = _odd_extend(np.asarray(m.displacement), np.asarray(m.force))
+        return MaterialLaw(PAPER_TABLE, 0.0, 0.0, x, y, True,
+                           f"paper spring, table of {len(m.force)} points")
+    return MaterialLaw(PAPER_SPRING, m.stiffness, 0.0, _EMPTY, _EMPTY, True,
+                       f"paper spring K = {to_unit(m.stiffness, 'N/mm'):g} N/mm")
+
+
+def material_law(m: MaterialSection, path: str = "clot.material") -> MaterialLaw:
+    """Build the kernel law of a validated material section (through :data:`LAW_BUILDERS`).
 
     A specimen's force-displacement pairs become stress-strain with its gauge length and
     section: ``eps = x / L_s``, ``sigma = F / (pi d_s^2 / 4)``.
     """
-    empty = np.zeros(2)
-    if m.model == "linear":
-        return MaterialLaw(LINEAR, m.youngs_modulus, 0.0, empty, empty, False,
-                           f"linear E = {m.youngs_modulus / 1e3:g} kPa")
-    if m.model == "mooney-rivlin":
-        return MaterialLaw(MOONEY_RIVLIN, m.c10, m.c01, empty, empty, False,
-                           f"Mooney-Rivlin C10 = {m.c10 / 1e3:g} kPa, C01 = {m.c01 / 1e3:g} kPa")
-    if m.model == "table":
-        x, y = _odd_extend(np.asarray(m.strain), np.asarray(m.stress))
-        return MaterialLaw(TABLE, 0.0, 0.0, x, y, False, f"table of {len(m.strain)} points")
-    if m.model == "specimen":
-        area = math.pi * m.specimen_diameter**2 / 4.0
-        strain = np.asarray(m.displacement) / m.specimen_length
-        stress = np.asarray(m.force) / area
-        if strain.max() > 20:
-            raise ParameterError(f"{path}.displacement", list(m.displacement),
-                                 "strains below 20 (check specimen_length)")
-        x, y = _odd_extend(strain, stress)
-        return MaterialLaw(TABLE, 0.0, 0.0, x, y, False,
-                           f"specimen table of {len(m.force)} points")
-    if m.model == "paper-spring":
-        if m.force is not None:
-            x, y = _odd_extend(np.asarray(m.displacement), np.asarray(m.force))
-            return MaterialLaw(PAPER_TABLE, 0.0, 0.0, x, y, True,
-                               f"paper spring, table of {len(m.force)} points")
-        return MaterialLaw(PAPER_SPRING, m.stiffness, 0.0, empty, empty, True,
-                           f"paper spring K = {m.stiffness / 1e3:g} N/mm")
-    raise ParameterError(f"{path}.model", m.model, "a known material model")
+    builder = LAW_BUILDERS.get(m.model)
+    if builder is None:
+        raise ParameterError(f"{path}.model", m.model,
+                             "one of " + ", ".join(sorted(LAW_BUILDERS)))
+    return builder(m, path)
 
 
 PAPER_SPRING_WARNING = (
     "paper-spring material: the stiffness is per spring, so the clot's total stiffness is "
-    "K / N and the elongation grows with the number of slices (no convergence in N; "
-    "PHYSICS.md 3). Use a material law (linear, table, specimen, mooney-rivlin) for "
+    "K / N and the elongation grows with the number of slices (no convergence in N). "
+    "Use a material law (linear, table, specimen, mooney-rivlin) for "
     "converged results.")

@@ -2,8 +2,8 @@
 
 The criterion is a von Mises stress limit chosen by the user (default: the paper's
 thrombus "yield" of 0.4 MPa, Table 3) and optionally a strain limit. Real clots break far
-lower (fracture toughness ~2-16 J/m^2, tensile failure of clot analogs in the tens of kPa;
-PHYSICS.md 5), so stresses of 0.1 MPa and more are flagged.
+lower (fracture toughness ~2-16 J/m^2, tensile failure of clot analogs in the tens of kPa),
+so stresses of 0.1 MPa and more are flagged.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Stress in a clot slice from its axial force and torque (paper Table 1, corrected).
 
-PHYSICS.md 5 gives the corrected formulas: the printed von Mises formula of Table 1 is
-garbled, the standard plane-stress form is used. Each formula is written once, as a
+The printed von Mises formula of Table 1 is garbled; the standard plane-stress form
+``sqrt(s1^2 - s1 s2 + s2^2)`` is used (see the theory chapter). Each formula is written once, as a
 compiled scalar function; the array functions below map it over arrays, and
 :func:`slice_stresses` fuses all of them in one pass over every slice and instant (the
 paper case has 30,000 of them and must be post-processed in about a millisecond).

@@ -1,85 +1,61 @@
 """Writing results: NetCDF, CSV a spreadsheet opens, the resolved case, summary, figures.
 
 Everything is written into a temporary folder beside the target, which is renamed into
-place only when complete: a failed run leaves no half-written result folder behind.
+place only when complete (:mod:`thrombosim.output.policy`): a failed run leaves no
+half-written result folder behind and nothing of the user's is replaced. Values are SI
+inside; each column names its unit and is converted in one place
+(:func:`thrombosim.case.units.to_unit`).
 """
 
 from __future__ import annotations
 
 import csv
-import json
-import os
 import shutil
-import tempfile
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import numpy as np
 
+from thrombosim.case.units import to_unit
+from thrombosim.cli_common import dumps
+from thrombosim.output.policy import atomic_output_dir
 from thrombosim.simulation import SimulationResult
 
-# per-slice CSV columns: (dataset variable, column name, factor from SI)
+# CSV columns: (result variable, column name, unit); values are converted from SI by
+# thrombosim.case.units.to_unit, the one place where output units are applied
 SLICE_COLUMNS = [
-    ("displacement", "displacement_mm", 1e3),
-    ("velocity", "velocity_mm_per_s", 1e3),
-    ("elongation", "elongation_mm", 1e3),
-    ("strain", "strain", 1.0),
-    ("axial_force", "axial_force_N", 1.0),
-    ("torque", "torque_N_mm", 1e3),
-    ("axial_stress", "axial_stress_kPa", 1e-3),
-    ("shear_stress", "shear_stress_kPa", 1e-3),
-    ("sigma_1", "sigma_1_kPa", 1e-3),
-    ("sigma_2", "sigma_2_kPa", 1e-3),
-    ("tau_max", "tau_max_kPa", 1e-3),
-    ("von_mises_stress", "von_mises_stress_kPa", 1e-3),
-    ("tresca_shear_stress", "tresca_shear_stress_kPa", 1e-3),
+    ("displacement", "displacement_mm", "mm"),
+    ("velocity", "velocity_mm_per_s", "mm/s"),
+    ("elongation", "elongation_mm", "mm"),
+    ("strain", "strain", "1"),
+    ("axial_force", "axial_force_N", "N"),
+    ("torque", "torque_N_mm", "N*mm"),
+    ("axial_stress", "axial_stress_kPa", "kPa"),
+    ("shear_stress", "shear_stress_kPa", "kPa"),
+    ("sigma_1", "sigma_1_kPa", "kPa"),
+    ("sigma_2", "sigma_2_kPa", "kPa"),
+    ("tau_max", "tau_max_kPa", "kPa"),
+    ("von_mises_stress", "von_mises_stress_kPa", "kPa"),
+    ("tresca_shear_stress", "tresca_shear_stress_kPa", "kPa"),
 ]
 TIME_COLUMNS = [
-    ("suction_pressure", "suction_pressure_kPa", 1e-3),
-    ("load_force", "load_force_N", 1.0),
-    ("load_torque", "load_torque_N_mm", 1e3),
-    ("clot_elongation", "clot_elongation_mm", 1e3),
-    ("clot_twist", "clot_twist_rad", 1.0),
-    ("total_friction", "total_friction_N", 1.0),
-    ("kinetic_energy", "kinetic_energy_J", 1.0),
-    ("strain_energy", "strain_energy_J", 1.0),
-    ("load_work", "load_work_J", 1.0),
+    ("suction_pressure", "suction_pressure_kPa", "kPa"),
+    ("load_force", "load_force_N", "N"),
+    ("load_torque", "load_torque_N_mm", "N*mm"),
+    ("clot_elongation", "clot_elongation_mm", "mm"),
+    ("clot_twist", "clot_twist_rad", "1"),
+    ("total_friction", "total_friction_N", "N"),
+    ("kinetic_energy", "kinetic_energy_J", "J"),
+    ("strain_energy", "strain_energy_J", "J"),
+    ("load_work", "load_work_J", "J"),
 ]
-
-
-@contextmanager
-def atomic_directory(target: str | Path) -> Iterator[Path]:
-    """Yield a temporary folder that replaces ``target`` only if the block succeeds."""
-    target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
-    try:
-        yield tmp
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    old = None
-    if target.exists():
-        old = target.parent / f".{target.name}.old.{os.getpid()}"
-        os.replace(target, old)
-    os.replace(tmp, target)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-
-
-def write_atomic_text(path: Path, text: str) -> None:
-    """Write a text file through a temporary name and a rename."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def write_netcdf(result: SimulationResult, path: Path) -> None:
     """``results.nc``: the dataset with units in attrs and the resolved case embedded."""
     ds = result.dataset.copy()
     ds.attrs["case_toml"] = result.case.to_toml()
-    ds.attrs["summary_json"] = json.dumps(result.summary)
+    ds.attrs["summary_json"] = dumps(result.summary, indent=None)
     ds.to_netcdf(path, engine="h5netcdf")
 
 
@@ -89,7 +65,7 @@ def write_slice_csv(result: SimulationResult, path: Path) -> None:
     time = result.output.time
     n_t, n_s = f["strain"].shape
     cols = [np.repeat(time, n_s), np.tile(np.arange(1, n_s + 1), n_t)]
-    cols += [np.asarray(f[name]).reshape(-1) * k for name, _, k in SLICE_COLUMNS]
+    cols += [to_unit(np.asarray(f[name]).reshape(-1), u) for name, _, u in SLICE_COLUMNS]
     header = ["time_s", "slice"] + [c for _, c, _ in SLICE_COLUMNS]
     _write_columns(path, header, cols)
 
@@ -97,7 +73,7 @@ def write_slice_csv(result: SimulationResult, path: Path) -> None:
 def write_time_csv(result: SimulationResult, path: Path) -> None:
     """``timeseries.csv``: one row per instant, clot-level quantities in user units."""
     f = result.fields
-    cols = [result.output.time] + [np.asarray(f[name]) * k for name, _, k in TIME_COLUMNS]
+    cols = [result.output.time] + [to_unit(np.asarray(f[name]), u) for name, _, u in TIME_COLUMNS]
     header = ["time_s"] + [c for _, c, _ in TIME_COLUMNS]
     _write_columns(path, header, cols)
 
@@ -113,13 +89,46 @@ def _write_columns(path: Path, header: list[str], cols: list[np.ndarray]) -> Non
         np.savetxt(fh, data, delimiter=",", fmt=fmt)
 
 
+def write_case(case, folder: Path) -> None:
+    """``case.toml`` that re-runs from ``folder`` alone: a suction table is copied beside it
+    (as ``suction_table.csv``) and referred to by that relative name."""
+    data = case.to_dict()
+    if case.suction.table is not None:
+        src = Path(case.suction.table)
+        if not src.is_absolute() and case.base_dir is not None:
+            src = Path(case.base_dir) / src
+        shutil.copyfile(src, folder / "suction_table.csv")
+        data["suction"]["table"] = "suction_table.csv"
+    import tomli_w
+
+    (folder / "case.toml").write_text(tomli_w.dumps(data))
+
+
 def write_results(result: SimulationResult, outdir: str | Path, figures: bool = True,
-                  extra: Callable[[Path], None] | None = None) -> Path:
+                  extra: Callable[[Path], None] | None = None, overwrite: bool = False,
+                  inputs: Iterable[str | Path] = (), command: str = "run") -> Path:
     """Write every output of a run into ``outdir`` atomically.
 
-    Files: ``results.nc``, ``results.csv``, ``timeseries.csv``, ``case.toml``,
-    ``summary.json`` and, with ``figures``, ``displacement.png``, ``stress.png``,
-    ``stress_elongation.png``.
+    Files: ``results.nc``, ``results.csv``, ``timeseries.csv``, ``case.toml`` (with the
+    suction table copied beside it), ``summary.json`` and, with ``figures``,
+    ``displacement.png``, ``stress.png``, ``stress_elongation.png``.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        What :func:`thrombosim.simulate` returned.
+    outdir : str or Path
+        The results folder; the policy of :mod:`thrombosim.output.policy` applies.
+    figures : bool
+        Also write the PNG figures.
+    extra : callable, optional
+        Called with the temporary folder to add files of its own.
+    overwrite : bool
+        Replace a previous result of the same command.
+    inputs : iterable of path
+        Files the run read (never inside a replaced folder).
+    command : str
+        Command recorded in the result marker.
 
     Returns
     -------
@@ -127,9 +136,9 @@ def write_results(result: SimulationResult, outdir: str | Path, figures: bool = 
         The output folder.
     """
     outdir = Path(outdir)
-    with atomic_directory(outdir) as tmp:
-        (tmp / "case.toml").write_text(result.case.to_toml())
-        (tmp / "summary.json").write_text(json.dumps(result.summary, indent=2) + "\n")
+    with atomic_output_dir(outdir, command, overwrite, inputs) as tmp:
+        write_case(result.case, tmp)
+        (tmp / "summary.json").write_text(dumps(result.summary) + "\n")
         write_netcdf(result, tmp / "results.nc")
         write_slice_csv(result, tmp / "results.csv")
         write_time_csv(result, tmp / "timeseries.csv")

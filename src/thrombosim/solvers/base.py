@@ -1,31 +1,140 @@
-"""Solver contract and registry.
+"""Solver skeleton and registry, after SciPy's ``OdeSolver``.
 
-A solver integrates a :class:`~thrombosim.model.chain.ChainModel` over the case's duration and
-returns a :class:`SolverOutput`. To add a method:
+A solver integrates a :class:`~thrombosim.model.chain.ChainModel` with
+:class:`SolverOptions` and returns a :class:`SolverOutput`. The loop is written once, in
+:meth:`Solver.solve`: cost check, output instants, chunks of compiled steps, the finiteness
+check of every stored state, progress, storage that grows as the run goes (only the kept
+rows), and the assembly of the output. A method supplies only
 
-1. subclass :class:`Solver`, set ``name``, ``order`` (of accuracy in dt) and
-   ``stability`` (``"conditional"`` with :meth:`Solver.stable_time_step`, or
-   ``"unconditional"``);
-2. implement :meth:`Solver.solve`, which must never return non-finite values (raise
-   :class:`~thrombosim.errors.SolverError` instead), must honour
-   ``solver.stop_on_extraction`` and must record every warning in the output;
-3. decorate it with :func:`register`.
+1. :meth:`Solver.prepare`, which builds its state for the model and returns a
+   :class:`Run`;
+2. :meth:`Solver.advance`, which integrates a chunk of output rows into buffers and
+   returns ``(rows done, kernel status code, time reached)``;
 
-Every method is run on the same verification problems in ``tests/validation``.
+and declares ``name``, ``order`` (of accuracy in dt) and ``stability``. Decorate the class
+with :func:`register`. Every method is run on the same verification problems in
+``tests/validation``.
+
+Kernel status codes are one table for every method (:data:`KERNEL_STATUS`), mapped to the
+:class:`Status` the user sees and its message in :data:`MESSAGES`.
 """
 
 from __future__ import annotations
 
+import enum
+import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from thrombosim.case.casefile import Case
-from thrombosim.errors import ParameterError
+from thrombosim.errors import CostError, ParameterError, SolverError
 from thrombosim.model.chain import ChainModel
 
 ProgressCallback = Callable[[float], None]
+
+# kernel status codes, shared by every compiled kernel
+RUNNING = 0
+EXTRACTED = 1
+DIVERGED = 2
+NEWTON_FAILED = 3
+SLIDING = 4
+LEFT_DOMAIN = 5
+
+#: arrays stored per face and output row by every solver
+STATE_ARRAYS = ("u", "v", "psi", "vpsi", "fx", "fp")
+#: bytes of the stored states and of the post-processed fields per face and row
+_BYTES_PER_FACE_ROW = 8 * (len(STATE_ARRAYS) + 22)
+
+
+class Status(str, enum.Enum):
+    """How a run ended (a ``str``: ``status == "extracted"`` and JSON both work)."""
+
+    COMPLETED = "completed"
+    EXTRACTED = "extracted"
+    SLIDING = "sliding"
+    DIVERGED = "diverged"
+    NEWTON_FAILED = "newton-failed"
+    NON_FINITE = "non-finite"
+
+    @property
+    def success(self) -> bool:
+        """True for the statuses that deliver results."""
+        return self in (Status.COMPLETED, Status.EXTRACTED, Status.SLIDING)
+
+
+MESSAGES: dict[Status, str] = {
+    Status.COMPLETED: "the run reached its duration",
+    Status.EXTRACTED: "the clot slid clear of the contact length",
+    Status.SLIDING: "quasi-static: the suction beat the static friction, no equilibrium "
+                    "beyond this instant",
+    Status.DIVERGED: "the solution diverged: the chain stiffened beyond the stability "
+                     "estimate",
+    Status.NEWTON_FAILED: "Newton's method did not converge even with the step cut",
+    Status.NON_FINITE: "a state became NaN or infinite",
+}
+
+KERNEL_STATUS: dict[int, Status] = {
+    RUNNING: Status.COMPLETED,
+    EXTRACTED: Status.EXTRACTED,
+    DIVERGED: Status.DIVERGED,
+    NEWTON_FAILED: Status.NEWTON_FAILED,
+    SLIDING: Status.SLIDING,
+    LEFT_DOMAIN: Status.EXTRACTED,
+}
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """What a solver needs to know besides the model (from ``[solver]``).
+
+    Attributes
+    ----------
+    output_step : float
+        Interval of the stored instants [s].
+    duration : float
+        Simulated time [s].
+    substep : bool
+        Explicit: split an output step above the stability limit into stable sub-steps.
+    alpha : float
+        HHT-alpha of ``newmark``.
+    stop_on_extraction : bool
+        End the run when the clot has slid clear.
+    max_steps : int
+        Largest number of integration (sub-)steps a run may take.
+    output_every : int
+        Keep every n-th output instant.
+    max_memory : float
+        Largest memory the stored results may take [bytes].
+    """
+
+    output_step: float
+    duration: float
+    substep: bool = False
+    alpha: float = -0.1
+    stop_on_extraction: bool = True
+    max_steps: int = 50_000_000
+    output_every: int = 1
+    max_memory: float = 8e9
+
+    @classmethod
+    def from_case(cls, case: Any) -> SolverOptions:
+        """The options of a case's ``[solver]`` section."""
+        s = case.solver
+        return cls(output_step=s.time_step, duration=s.duration, substep=s.substep,
+                   alpha=s.alpha, stop_on_extraction=s.stop_on_extraction,
+                   max_steps=getattr(s, "max_steps", 50_000_000),
+                   output_every=getattr(s, "output_every", 1), max_memory=memory_limit())
+
+
+def memory_limit() -> float:
+    """Half of this machine's physical memory [bytes] (8 GB if it cannot be read)."""
+    try:
+        return 0.5 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - platform
+        return 8e9
 
 
 @dataclass
@@ -34,6 +143,8 @@ class SolverOutput:
 
     Attributes
     ----------
+    method : str
+        Name of the solver.
     time : ndarray (n,)
         Output instants [s].
     u, v : ndarray (n, N+1)
@@ -42,7 +153,7 @@ class SolverOutput:
         Circumferential surface displacement r phi [m] and its rate [m/s].
     friction_axial, friction_circumferential : ndarray (n, N+1)
         Wall friction on every face [N] (axial; circumferential at radius r).
-    status : str
+    status : Status
         ``completed``, ``extracted`` (stopped when the clot slid clear) or ``sliding``
         (quasi-static: no equilibrium once the load beats the friction).
     extraction_time : float or None
@@ -61,6 +172,10 @@ class SolverOutput:
         Coupled suction circuit (``suction.profile = "circuit"``): ``face_suction`` [Pa],
         ``tip_flow`` [m^3/s], ``aspirated_volume``, ``source_volume``, ``clot_volume``
         [m^3] at the output instants.
+    substeps_per_output : int
+        Integration steps per output step (explicit sub-stepping).
+    newton_iterations, step_cuts : int
+        Counters of the implicit methods.
     """
 
     method: str
@@ -71,7 +186,7 @@ class SolverOutput:
     vpsi: np.ndarray
     friction_axial: np.ndarray
     friction_circumferential: np.ndarray
-    status: str
+    status: Status
     extraction_time: float | None
     steps_taken: int
     time_step: float
@@ -79,18 +194,237 @@ class SolverOutput:
     warnings: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     circuit: dict[str, np.ndarray] | None = None
+    substeps_per_output: int = 1
+    newton_iterations: int = 0
+    step_cuts: int = 0
+
+    @property
+    def success(self) -> bool:
+        """True when the run delivered results."""
+        return Status(self.status).success
+
+    @property
+    def message(self) -> str:
+        """How the run ended, in words."""
+        return MESSAGES[Status(self.status)]
+
+
+@dataclass
+class Run:
+    """The state of one run between chunks (built by :meth:`Solver.prepare`).
+
+    Attributes
+    ----------
+    model, options : ChainModel, SolverOptions
+    times : ndarray
+        All output instants [s].
+    time_step : float
+        Integration step [s].
+    substeps : int
+        Integration steps per output step.
+    chunk : int
+        Output rows per call of :meth:`Solver.advance`.
+    initial : dict of ndarray
+        The states of row 0 (``u``, ``v``, ``psi``, ``vpsi``, ``fx``, ``fp``).
+    data : dict
+        Whatever the method keeps between chunks.
+    notes, warnings : list of str
+    """
+
+    model: ChainModel
+    options: SolverOptions
+    times: np.ndarray
+    time_step: float
+    substeps: int
+    chunk: int
+    initial: dict[str, np.ndarray]
+    data: dict[str, Any] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    steps: int = 0
+    newton_iterations: int = 0
+    step_cuts: int = 0
+
+
+class _Storage:
+    """Output rows kept as the run goes: a list of chunks, every ``every``-th row."""
+
+    def __init__(self, initial: dict[str, np.ndarray], every: int) -> None:
+        self.every = every
+        self.rows: list[int] = [0]
+        self.parts: dict[str, list[np.ndarray]] = {k: [initial[k][None, :].copy()]
+                                                  for k in STATE_ARRAYS}
+        self.extra: dict[str, list[np.ndarray]] = {}
+
+    def add(self, row0: int, buffers: dict[str, np.ndarray], done: int, last: bool,
+            extra: dict[str, np.ndarray] | None = None) -> None:
+        """Keep rows ``row0+1 .. row0+done`` of the buffers (rows 1..done)."""
+        idx = np.arange(1, done + 1)
+        glob = row0 + idx
+        keep = (glob % self.every) == 0
+        if last and done > 0:
+            keep[-1] = True
+        sel = idx[keep]
+        if sel.size == 0:
+            return
+        self.rows.extend((row0 + sel).tolist())
+        for k in STATE_ARRAYS:
+            self.parts[k].append(buffers[k][sel].copy())
+        for k, arr in (extra or {}).items():
+            self.extra.setdefault(k, []).append(arr[..., sel].copy())
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.concatenate(v, axis=0) for k, v in self.parts.items()}
+
+
+def _non_finite(buffers: dict[str, np.ndarray], done: int) -> tuple[int, int, str] | None:
+    """(row, face, array) of the first non-finite stored value, or ``None``."""
+    for k in STATE_ARRAYS:
+        block = buffers[k][1:done + 1]
+        bad = ~np.isfinite(block)
+        if bad.any():
+            r, f = np.argwhere(bad)[0]
+            return int(r) + 1, int(f), k
+    return None
 
 
 class Solver:
-    """Base class of the time integrators (see the module docstring for the rules)."""
+    """Base class of the time integrators (see the module docstring for the contract)."""
 
     name: str = ""
     order: int = 0
     stability: str = ""
 
-    def solve(self, model: ChainModel, case: Case, progress: ProgressCallback | None = None
-              ) -> SolverOutput:  # pragma: no cover - interface
+    # -- to implement -------------------------------------------------------------------
+    def prepare(self, model: ChainModel, options: SolverOptions, times: np.ndarray
+                ) -> Run:  # pragma: no cover - interface
+        """Build the method's state for ``model``; returns the :class:`Run`."""
         raise NotImplementedError
+
+    def advance(self, run: Run, row0: int, n_rows: int, buffers: dict[str, np.ndarray]
+                ) -> tuple[int, int, float]:  # pragma: no cover - interface
+        """Integrate output rows ``row0+1 .. row0+n_rows`` into ``buffers`` rows 1..n.
+
+        Returns ``(rows done, kernel status code, time reached [s])``.
+        """
+        raise NotImplementedError
+
+    def substeps_for(self, model: ChainModel, options: SolverOptions) -> int:
+        """Integration steps per output step (for the cost estimate); 1 by default."""
+        return 1
+
+    def failure_message(self, run: Run, status: Status, t_end: float) -> str:
+        """The error text of a failed run (methods add their own advice)."""
+        return f"{self.name}: {MESSAGES[status]} at t = {t_end:.4g} s. No results were written."
+
+    def finish(self, run: Run, output: SolverOutput, code: int, row: int
+               ) -> SolverOutput:
+        """Method-specific additions to the output (circuit, warnings)."""
+        return output
+
+    # -- the loop, written once ---------------------------------------------------------
+    def solve(self, model: ChainModel, options: SolverOptions,
+              progress: ProgressCallback | None = None) -> SolverOutput:
+        """Integrate ``model`` over ``options.duration``.
+
+        Raises
+        ------
+        CostError
+            The estimated steps or memory exceed the limits (before anything runs).
+        SolverError
+            The integration diverged, did not converge or produced a non-finite state.
+        """
+        times = output_times(options)
+        check_cost(model, options, self.substeps_for(model, options), times.size)
+        run = self.prepare(model, options, times)
+        n_rows = times.size
+        nf = model.n_faces
+        store = _Storage(run.initial, options.output_every)
+        row, code, t_end = 0, RUNNING, 0.0
+        chunk = max(1, min(run.chunk, n_rows - 1))
+        buffers = {k: np.zeros((chunk + 1, nf)) for k in STATE_ARRAYS}
+        while row < n_rows - 1 and code == RUNNING:
+            n_out = min(chunk, n_rows - 1 - row)
+            done, code, t_end = self.advance(run, row, n_out, buffers)
+            bad = _non_finite(buffers, done)
+            if bad is not None:
+                r, face, what = bad
+                raise SolverError(
+                    f"{self.name}: {what} of face {face} (slice {max(face, 1)}) became "
+                    f"{buffers[what][r, face]} at t = {times[row + r]:.6g} s: "
+                    + _non_finite_cause(model) + " No results were written.")
+            last = code != RUNNING or row + done >= n_rows - 1
+            extra = run.data.get("extra_rows")
+            store.add(row, buffers, done, last, None if extra is None else {"extra": extra})
+            row += done
+            if progress is not None:
+                progress(row / (n_rows - 1))
+        run.data["_extra_parts"] = store.extra.get("extra", [])
+        status = KERNEL_STATUS[code]
+        if not status.success:
+            raise SolverError(self.failure_message(run, status, t_end))
+        if code == LEFT_DOMAIN:
+            run.notes.append(f"the clot flew free after its extraction and left the modelled "
+                             f"range at t = {t_end:.4g} s; the run ends there")
+        arrays = store.arrays()
+        kept = np.asarray(store.rows)
+        out = SolverOutput(
+            method=self.name, time=times[kept].copy(), u=arrays["u"], v=arrays["v"],
+            psi=arrays["psi"], vpsi=arrays["vpsi"], friction_axial=arrays["fx"],
+            friction_circumferential=arrays["fp"], status=status,
+            extraction_time=float(t_end) if code in (EXTRACTED,) else run.data.get(
+                "extraction_time"),
+            steps_taken=run.steps, time_step=run.time_step,
+            stable_time_step=model.stable_time_step(), warnings=run.warnings,
+            notes=run.notes, substeps_per_output=run.substeps,
+            newton_iterations=run.newton_iterations, step_cuts=run.step_cuts)
+        out.kept_rows = kept  # type: ignore[attr-defined]
+        return self.finish(run, out, code, row)
+
+
+def _non_finite_cause(model: ChainModel) -> str:
+    """The likely cause of a non-finite state, for the error message."""
+    if any(law.table_x.size > 0 for law in model.laws):
+        return ("likely a material table extrapolated far beyond its last point, or a step "
+                "above the stability limit; check the table range and solver.time_step.")
+    return ("likely a time step above the stability limit or an extreme parameter; try a "
+            "smaller solver.time_step or solver.method = \"newmark\".")
+
+
+def estimate_cost(model: ChainModel, options: SolverOptions, substeps: int,
+                  n_rows: int) -> dict[str, float]:
+    """Steps, memory and wall time a run will need, before it runs.
+
+    Returns
+    -------
+    dict
+        ``steps`` (integration steps), ``memory_bytes`` (stored states and post-processed
+        fields of the kept rows) and ``seconds`` (at ~5e7 face-steps per second, a
+        conservative rate of the compiled kernels on one core).
+    """
+    steps = (n_rows - 1) * substeps
+    kept = (n_rows - 1) // max(options.output_every, 1) + 2
+    memory = kept * model.n_faces * _BYTES_PER_FACE_ROW
+    seconds = steps * model.n_faces / 5e7
+    return {"steps": float(steps), "memory_bytes": float(memory), "seconds": seconds}
+
+
+def check_cost(model: ChainModel, options: SolverOptions, substeps: int, n_rows: int) -> None:
+    """Refuse a run whose steps or memory exceed the limits, with the options to fix it."""
+    cost = estimate_cost(model, options, substeps, n_rows)
+    fixes = ("Options: fewer slices (clot.slices), a shorter solver.duration, "
+             "solver.method = \"newmark\" (no stability limit), or keep fewer instants "
+             "(solver.output_every, a larger solver.time_step).")
+    if cost["steps"] > options.max_steps:
+        raise CostError("solver.max_steps", options.max_steps,
+                        f">= the {cost['steps']:.3g} integration steps this run needs "
+                        f"(about {cost['seconds']:.3g} s of computing)",
+                        hint=f"{substeps} sub-steps per output step; {fixes}")
+    if cost["memory_bytes"] > options.max_memory:
+        raise CostError("solver.output_every", options.output_every,
+                        f"a value that keeps the results under {options.max_memory / 1e9:.3g} "
+                        f"GB (this run would store {cost['memory_bytes'] / 1e9:.3g} GB)",
+                        hint=fixes)
 
 
 SOLVERS: dict[str, type[Solver]] = {}
@@ -109,7 +443,9 @@ def get_solver(name: str) -> Solver:
     return SOLVERS[name]()
 
 
-def output_times(case: Case) -> np.ndarray:
+def output_times(options: SolverOptions) -> np.ndarray:
     """Output instants 0, dt, 2 dt, ... up to the duration [s]."""
-    n = int(round(case.solver.duration / case.solver.time_step))
-    return np.arange(n + 1) * case.solver.time_step
+    n = int(round(options.duration / options.output_step))
+    if not math.isfinite(n) or n < 1:  # pragma: no cover - validated in the case
+        raise ParameterError("solver.time_step", options.output_step, "<= solver.duration")
+    return np.arange(n + 1) * options.output_step

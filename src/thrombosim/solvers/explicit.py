@@ -2,7 +2,7 @@
 
 Per step: forces from the positions at t_n, ``v_{n+1} = v_n + dt a_n`` (Eqs. 10, 12),
 then ``x_{n+1} = x_n + dt v_{n+1}`` (Eq. 6). First order, symplectic (bounded energy
-error for the undamped chain), stable only for ``dt < 2 / omega_max`` (PHYSICS.md 6).
+error for the undamped chain), stable only for ``dt < 2 / omega_max``.
 Before it runs, the step is compared with that limit: a step above it is refused, or,
 with ``solver.substep = true``, split into stable sub-steps while results are written at
 the requested step.
@@ -25,15 +25,15 @@ from __future__ import annotations
 
 import logging
 import math
+from collections import namedtuple
 
 import numba
 import numpy as np
 
-from thrombosim.case.casefile import Case
-from thrombosim.errors import SolverError, StabilityError
+from thrombosim.errors import CostError, StabilityError
 from thrombosim.model.chain import ChainModel
 from thrombosim.model.materials import spring_force
-from thrombosim.solvers.base import ProgressCallback, Solver, SolverOutput, output_times, register
+from thrombosim.solvers.base import Run, Solver, SolverOptions, SolverOutput, Status, register
 
 logger = logging.getLogger(__name__)
 
@@ -100,30 +100,61 @@ def _profile_value(t, p_t, p_v, hint):  # pragma: no cover - compiled
     return p_v[j] + w * (p_v[j + 1] - p_v[j]), j
 
 
+# Kernel records: the compiled loop takes a few named groups instead of 50 positionals.
+# numba compiles namedtuples of arrays and scalars as typed records.
+ChainArrays = namedtuple("ChainArrays", "mass mass_psi inv_m inv_mp length area kind p0 p1 "
+                         "law_index table_x table_y table_n k_psi c_ax c_psi")
+WallArrays = namedtuple("WallArrays", "lo hi q_s q_k d_c lc fixed")
+LoadArrays = namedtuple("LoadArrays", "p_t p_v area ratio")
+StepMatrices = namedtuple("StepMatrices", "phi g0 g1 cz d")
+CircuitState = namedtuple("CircuitState", "on t_contact open cork z ps_t ps_v area vclot")
+FaceState = namedtuple("FaceState", "u v psi vpsi stuck fx fp slip")
+OutputBuffers = namedtuple("OutputBuffers", "u v psi vpsi fx fp circ")
+
+
 @numba.njit(cache=True, error_model="numpy")
-def _explicit_steps(u, v, psi, vpsi, stuck, fx, fp, t0, dt, n_sub, n_out, out_u, out_v,
-                    out_psi, out_vpsi, out_fx, out_fp, row0, mass, mass_psi, length, area,
-                    kind, p0, p1, law_index, table_x, table_y, table_n, k_psi, c_ax, c_psi,
-                    lo, hi, q_s, q_k, d_c, slip, lc, fixed, p_t, p_v, load_area, ratio,
-                    check_extraction, u_limit, circ, t_contact, mats_open, mats_cork, z, ps_t,
-                    ps_v, a_c, out_circ, vclot):  # pragma: no cover - compiled
-    n = kind.size
+def _circuit_free(mats, z, zf, p_now, q_now, p_next):  # pragma: no cover - compiled
+    """Circuit state at the end of the step without the clot's flow, and the face suction
+    that goes with it: returns (s_free, gain) with s_face = s_free + gain q_next."""
+    nz = z.size
+    for a in range(nz):
+        acc = mats.g0[a, 0] * p_now + mats.g0[a, 1] * q_now + mats.g1[a, 0] * p_next
+        for b in range(nz):
+            acc += mats.phi[a, b] * z[b]
+        zf[a] = acc
+    s_free = mats.d[0, 0] * p_next
+    gain = mats.d[0, 1]
+    for a in range(nz):
+        s_free += mats.cz[0, a] * zf[a]
+        gain += mats.cz[0, a] * mats.g1[a, 1]
+    return s_free, gain
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _explicit_steps(st, ch, wall, load, circ, out, t0, dt, n_sub, n_out, check_extraction,
+                    u_limit):  # pragma: no cover - compiled
+    """Integrate ``n_out`` output steps of ``n_sub`` sub-steps; rows 1..n_out of ``out``.
+
+    Returns (rows done, kernel status code, time reached) with the codes of
+    :mod:`thrombosim.solvers.base` (0 running, 1 extracted, 2 diverged, 5 left the range).
+    """
+    u, v, psi, vpsi, stuck, fx, fp, slip = st
+    n = ch.kind.size
     nf = n + 1
     force = np.empty(n)
     shear = np.empty(n)
     t = t0
     seg = 0
     seg_s = 0
+    z = circ.z
     nz = z.size
     zf = np.empty(nz)
     s_face = 0.0
     flow = 0.0
     done = False
     inv_dt = 1.0 / dt
-    inv_m = 1.0 / mass
-    inv_mp = 1.0 / mass_psi
     # without a torque (ratio 0) the circumferential DOFs stay at rest: skip them
-    torsion = ratio != 0.0
+    torsion = load.ratio != 0.0
     for k in range(nf):
         if psi[k] != 0.0 or vpsi[k] != 0.0:
             torsion = True
@@ -136,39 +167,31 @@ def _explicit_steps(u, v, psi, vpsi, stuck, fx, fp, t0, dt, n_sub, n_out, out_u,
             q_now = 0.0
             s_free = 0.0
             gain = 0.0
-            if circ:
-                corked = t >= t_contact
-                mats = mats_cork if corked else mats_open
-                p_now, seg_s = _profile_value(t, ps_t, ps_v, seg_s)
-                p_next, seg_s = _profile_value(t + dt, ps_t, ps_v, seg_s)
-                q_now = a_c * v[0] if corked else 0.0
-                for a in range(nz):
-                    acc = (mats[a, nz] * p_now + mats[a, nz + 1] * q_now
-                           + mats[a, nz + 2] * p_next)
-                    for b in range(nz):
-                        acc += mats[a, b] * z[b]
-                    zf[a] = acc
-                s_free = mats[nz, nz + 4] * p_next
-                gain = mats[nz, nz + 5]
-                for a in range(nz):
-                    s_free += mats[nz, a] * zf[a]
-                    gain += mats[nz, a] * mats[a, nz + 3]
+            mats = circ.open
+            if circ.on:
+                corked = t >= circ.t_contact
                 if corked:
-                    load = load_area * s_free
-                    damp0 = -load_area * gain * a_c
+                    mats = circ.cork
+                p_now, seg_s = _profile_value(t, circ.ps_t, circ.ps_v, seg_s)
+                p_next, seg_s = _profile_value(t + dt, circ.ps_t, circ.ps_v, seg_s)
+                q_now = circ.area * v[0] if corked else 0.0
+                s_free, gain = _circuit_free(mats, z, zf, p_now, q_now, p_next)
+                if corked:
+                    f_load = load.area * s_free
+                    damp0 = -load.area * gain * circ.area
                 else:
-                    load = 0.0
+                    f_load = 0.0
             else:
-                pv, seg = _profile_value(t, p_t, p_v, seg)
-                load = load_area * pv
+                pv, seg = _profile_value(t, load.p_t, load.p_v, seg)
+                f_load = load.area * pv
             for i in range(n):
-                j = law_index[i]
-                f, _k = spring_force(u[i] - u[i + 1], length, area, kind[i], p0[i], p1[i],
-                                     table_x, table_y, j, table_n[j])
-                force[i] = f + c_ax[i] * (v[i] - v[i + 1])
+                j = ch.law_index[i]
+                f, _k = spring_force(u[i] - u[i + 1], ch.length, ch.area, ch.kind[i], ch.p0[i],
+                                     ch.p1[i], ch.table_x, ch.table_y, j, ch.table_n[j])
+                force[i] = f + ch.c_ax[i] * (v[i] - v[i + 1])
                 if torsion:
-                    shear[i] = (k_psi[i] * (psi[i] - psi[i + 1])
-                                + c_psi[i] * (vpsi[i] - vpsi[i + 1]))
+                    shear[i] = (ch.k_psi[i] * (psi[i] - psi[i + 1])
+                                + ch.c_psi[i] * (vpsi[i] - vpsi[i + 1]))
                 else:
                     shear[i] = 0.0
             for k in range(nf):
@@ -180,27 +203,27 @@ def _explicit_steps(u, v, psi, vpsi, stuck, fx, fp, t0, dt, n_sub, n_out, out_u,
                 if k > 0:
                     ax += force[k - 1]
                     cf += shear[k - 1]
-                mk = mass[k]
-                inv_mk = inv_m[k]
+                mk = ch.mass[k]
+                inv_mk = ch.inv_m[k]
                 if k == 0:
-                    ax += load
-                    cf += ratio * (load - damp0 * v[0])
+                    ax += f_load
+                    cf += load.ratio * (f_load - damp0 * v[0])
                     if damp0 != 0.0:
-                        mk = mass[0] + dt * damp0
+                        mk = ch.mass[0] + dt * damp0
                         inv_mk = 1.0 / mk
-                if fixed[k]:
+                if wall.fixed[k]:
                     v[k] = 0.0
                     vpsi[k] = 0.0
                     fx[k] = -ax
                     fp[k] = -cf
                     continue
-                ov = min(hi[k] + u[k], lc) - max(lo[k] + u[k], 0.0)
+                ov = min(wall.hi[k] + u[k], wall.lc) - max(wall.lo[k] + u[k], 0.0)
                 cap = 0.0
                 if ov > 0.0:
-                    cap = _weakened(q_s, q_k, d_c, slip[k], stuck[k]) * ov
+                    cap = _weakened(wall.q_s, wall.q_k, wall.d_c, slip[k], stuck[k]) * ov
                 if cap > 0.0:
-                    fxs = -(mass[k] * v[k] * inv_dt + ax)
-                    fps = -(mass_psi[k] * vpsi[k] * inv_dt + cf)
+                    fxs = -(ch.mass[k] * v[k] * inv_dt + ax)
+                    fps = -(ch.mass_psi[k] * vpsi[k] * inv_dt + cf)
                     if math.hypot(fxs, fps) <= cap:
                         fx[k] = fxs
                         fp[k] = fps
@@ -209,48 +232,50 @@ def _explicit_steps(u, v, psi, vpsi, stuck, fx, fp, t0, dt, n_sub, n_out, out_u,
                         stuck[k] = True
                         slip[k] = 0.0
                         continue
-                    fx[k], fp[k] = _slip_friction(fxs, fps, cap, mk, mass_psi[k])
+                    fx[k], fp[k] = _slip_friction(fxs, fps, cap, mk, ch.mass_psi[k])
                 else:
                     fx[k] = 0.0
                     fp[k] = 0.0
                 stuck[k] = False
-                v[k] = (mass[k] * v[k] + dt * (ax + fx[k])) * inv_mk
+                v[k] = (ch.mass[k] * v[k] + dt * (ax + fx[k])) * inv_mk
                 if torsion:
-                    vpsi[k] += dt * (cf + fp[k]) * inv_mp[k]
+                    vpsi[k] += dt * (cf + fp[k]) * ch.inv_mp[k]
                 if cap > 0.0:
                     slip[k] += dt * math.sqrt(v[k] * v[k] + vpsi[k] * vpsi[k])
             for k in range(nf):
                 u[k] += dt * v[k]
                 if torsion:
                     psi[k] += dt * vpsi[k]
-            if circ:
-                q_next = a_c * v[0] if corked else 0.0
+            if circ.on:
+                q_next = circ.area * v[0] if corked else 0.0
                 for a in range(nz):
-                    z[a] = zf[a] + mats[a, nz + 3] * q_next
+                    z[a] = zf[a] + mats.g1[a, 1] * q_next
                 s_face = s_free + gain * q_next
-                flow = mats[nz + 1, nz + 4] * p_next + mats[nz + 1, nz + 5] * q_next
+                flow = mats.d[1, 0] * p_next + mats.d[1, 1] * q_next
                 for a in range(nz):
-                    flow += mats[nz + 1, a] * z[a]
-                vclot[0] += 0.5 * dt * (q_now + q_next)
+                    flow += mats.cz[1, a] * z[a]
+                circ.vclot[0] += 0.5 * dt * (q_now + q_next)
             t += dt
             if not (abs(u[0]) < u_limit and abs(psi[0]) < u_limit):
+                if u[n] >= wall.lc and not wall.fixed[n]:
+                    return io, 5, t  # free flight after extraction, not a divergence
                 return io, 2, t
-            if check_extraction and u[n] >= lc:
+            if check_extraction and u[n] >= wall.lc:
                 done = True
                 break
-        r = row0 + io + 1
-        out_u[r] = u
-        out_v[r] = v
-        out_psi[r] = psi
-        out_vpsi[r] = vpsi
-        out_fx[r] = fx
-        out_fp[r] = fp
-        if circ:
-            out_circ[0, r] = s_face
-            out_circ[1, r] = flow
-            out_circ[2, r] = z[nz - 2]
-            out_circ[3, r] = z[nz - 1]
-            out_circ[4, r] = vclot[0]
+        r = io + 1
+        out.u[r] = u
+        out.v[r] = v
+        out.psi[r] = psi
+        out.vpsi[r] = vpsi
+        out.fx[r] = fx
+        out.fp[r] = fp
+        if circ.on:
+            out.circ[0, r] = s_face
+            out.circ[1, r] = flow
+            out.circ[2, r] = z[nz - 2]
+            out.circ[3, r] = z[nz - 1]
+            out.circ[4, r] = circ.vclot[0]
         if done:
             return io + 1, 1, t
     return n_out, 0, t
@@ -266,6 +291,22 @@ def stability_message(dt: float, dt_stable: float) -> str:
             f"implicit solver (solver.method = \"newmark\").")
 
 
+def _substeps(model: ChainModel, options: SolverOptions) -> tuple[int, float]:
+    """Sub-steps per output step and the stable step [s]; refuses an unstable step."""
+    dt_out = options.output_step
+    dt_stable = model.stable_time_step()
+    if dt_out <= dt_stable:
+        return 1, dt_stable
+    if not options.substep:
+        raise StabilityError(stability_message(dt_out, dt_stable), dt_out, dt_stable)
+    ratio = dt_out / (_SUBSTEP_SAFETY * dt_stable)
+    if not math.isfinite(ratio) or ratio > 1e15:
+        raise CostError("solver.time_step", dt_out, f"a step the chain can follow: the stable "
+                        f"step is {dt_stable:.3g} s", hint="a slice is extremely stiff or "
+                        "light; use fewer slices or solver.method = \"newmark\"")
+    return math.ceil(ratio), dt_stable
+
+
 @register
 class ExplicitSolver(Solver):
     """Symplectic Euler, the paper's spreadsheet scheme (order 1, conditionally stable)."""
@@ -274,131 +315,100 @@ class ExplicitSolver(Solver):
     order = 1
     stability = "conditional: dt < 2 / omega_max"
 
-    def solve(self, model: ChainModel, case: Case, progress: ProgressCallback | None = None
-              ) -> SolverOutput:
-        dt_out = case.solver.time_step
-        dt_stable = model.stable_time_step()
+    def substeps_for(self, model: ChainModel, options: SolverOptions) -> int:
+        return _substeps(model, options)[0]
+
+    def prepare(self, model: ChainModel, options: SolverOptions, times: np.ndarray) -> Run:
+        n_sub, dt_stable = _substeps(model, options)
+        dt = options.output_step / n_sub
         notes: list[str] = []
-        if dt_out > dt_stable:
-            if not case.solver.substep:
-                raise StabilityError(stability_message(dt_out, dt_stable), dt_out, dt_stable)
-            n_sub = math.ceil(dt_out / (_SUBSTEP_SAFETY * dt_stable))
-            msg = (f"time step {dt_out * 1e3:.4g} ms above the stability limit "
-                   f"{dt_stable * 1e3:.4g} ms: {n_sub} sub-steps of {dt_out / n_sub * 1e3:.4g} "
+        if n_sub > 1:
+            msg = (f"time step {options.output_step * 1e3:.4g} ms above the stability limit "
+                   f"{dt_stable * 1e3:.4g} ms: {n_sub} sub-steps of {dt * 1e3:.4g} "
                    "ms per output step")
             logger.info(msg)
             notes.append(msg)
-        else:
-            n_sub = 1
-        dt = dt_out / n_sub
-        times = output_times(case)
-        n_rows = times.size
         nf = model.n_faces
-        out = {k: np.zeros((n_rows, nf)) for k in ("u", "v", "psi", "vpsi", "fx", "fp")}
-        u = np.zeros(nf)
-        v = np.full(nf, case.clot.initial_velocity)
+        v = np.full(nf, model.initial_velocity)
         v[model.fixed] = 0.0
-        psi = np.zeros(nf)
-        vpsi = np.zeros(nf)
-        stuck = np.zeros(nf, dtype=np.bool_)
-        slip = np.zeros(nf)
-        fx = np.zeros(nf)
-        fp = np.zeros(nf)
-        out["v"][0] = v
-        check = bool(case.solver.stop_on_extraction and case.contact.model != "bonded")
-        u_limit = 1e3 * max(case.clot.length, 1e-3)
-        circ = _CircuitArrays(model, case, dt, times)
-        row, status, t_end = 0, 0, 0.0
+        state = FaceState(np.zeros(nf), v, np.zeros(nf), np.zeros(nf),
+                          np.zeros(nf, dtype=np.bool_), np.zeros(nf), np.zeros(nf),
+                          np.zeros(nf))
+        ch = ChainArrays(model.face_mass, model.face_mass_psi, 1.0 / model.face_mass,
+                         1.0 / model.face_mass_psi, model.slice_length, model.area, model.kind,
+                         model.p0, model.p1,
+                         np.ascontiguousarray(model.law_index, dtype=np.int64), model.table_x,
+                         model.table_y, model.table_n, model.k_psi, model.c_axial, model.c_psi)
+        wall = WallArrays(model.tributary_lo, model.tributary_hi, model.friction_static,
+                          model.friction_kinetic, model.slip_weakening_distance,
+                          model.contact_length, model.fixed)
+        load = LoadArrays(model.pressure_times, model.pressure_values, model.load_area,
+                          model.torsion_ratio)
+        circuit = _circuit_state(model, dt, times)
         chunk = max(1, _CHUNK_STEPS // n_sub)
-        while row < n_rows - 1 and status == 0:
-            n_out = min(chunk, n_rows - 1 - row)
-            done, status, t_end = _explicit_steps(
-                u, v, psi, vpsi, stuck, fx, fp, times[row], dt, n_sub, n_out, out["u"],
-                out["v"], out["psi"], out["vpsi"], out["fx"], out["fp"], row,
-                model.face_mass, model.face_mass_psi, model.slice_length, model.area,
-                model.kind, model.p0, model.p1, _law_index(model), model.table_x,
-                model.table_y, model.table_n, model.k_psi, model.c_axial, model.c_psi,
-                model.tributary_lo, model.tributary_hi, model.friction_static,
-                model.friction_kinetic, model.slip_weakening_distance, slip,
-                model.contact_length, model.fixed,
-                model.pressure_times, model.pressure_values, model.load_area,
-                model.torsion_ratio, check, u_limit, circ.on, circ.t_contact, circ.open,
-                circ.cork, circ.z, circ.ps_t, circ.ps_v, circ.area, circ.out, circ.vclot)
-            row += done
-            if progress is not None:
-                progress(row / (n_rows - 1))
-        if status == 2:
-            raise SolverError(
-                f"the explicit solution diverged at t = {t_end:.4g} s (displacement beyond "
-                f"{u_limit * 1e3:.3g} mm): the chain stiffened beyond the stability estimate "
-                f"({dt_stable * 1e3:.3g} ms). Use a smaller solver.time_step or "
-                "solver.method = \"newmark\". No results were written.")
-        n_keep = row + 1
-        extraction = t_end if status == 1 else None
-        return SolverOutput(
-            method=self.name, time=times[:n_keep].copy(),
-            u=out["u"][:n_keep], v=out["v"][:n_keep], psi=out["psi"][:n_keep],
-            vpsi=out["vpsi"][:n_keep], friction_axial=out["fx"][:n_keep],
-            friction_circumferential=out["fp"][:n_keep],
-            status="extracted" if status == 1 else "completed", extraction_time=extraction,
-            steps_taken=(n_keep - 1) * n_sub, time_step=dt, stable_time_step=dt_stable,
-            notes=notes, circuit=circ.result(n_keep))
+        initial = {"u": state.u.copy(), "v": v.copy(), "psi": state.psi.copy(),
+                   "vpsi": state.vpsi.copy(), "fx": state.fx.copy(), "fp": state.fp.copy()}
+        run = Run(model, options, times, dt, n_sub, chunk, initial, notes=notes)
+        circ_buf = np.zeros((5, min(chunk, times.size - 1) + 1))
+        run.data.update(state=state, chain=ch, wall=wall, load=load, circuit=circuit,
+                        circ_buf=circ_buf, dt_stable=dt_stable,
+                        check=bool(options.stop_on_extraction and model.can_slide),
+                        u_limit=1e3 * max(model.slice_length * model.n_slices, 1e-3))
+        if circuit.on:
+            run.data["extra_rows"] = circ_buf
+            run.data["circuit_initial"] = np.zeros(5)
+        return run
+
+    def advance(self, run: Run, row0: int, n_rows: int, buffers: dict[str, np.ndarray]
+                ) -> tuple[int, int, float]:
+        d = run.data
+        out = OutputBuffers(buffers["u"], buffers["v"], buffers["psi"], buffers["vpsi"],
+                            buffers["fx"], buffers["fp"], d["circ_buf"])
+        done, code, t_end = _explicit_steps(d["state"], d["chain"], d["wall"], d["load"],
+                                            d["circuit"], out, run.times[row0], run.time_step,
+                                            run.substeps, n_rows, d["check"], d["u_limit"])
+        run.steps += done * run.substeps
+        return int(done), int(code), float(t_end)
+
+    def failure_message(self, run: Run, status: Status, t_end: float) -> str:
+        return (f"the explicit solution diverged at t = {t_end:.4g} s (displacement beyond "
+                f"{run.data['u_limit'] * 1e3:.3g} mm): the chain stiffened beyond the "
+                f"stability estimate ({run.data['dt_stable'] * 1e3:.3g} ms). Use a smaller "
+                "solver.time_step or solver.method = \"newmark\". No results were written.")
+
+    def finish(self, run: Run, output: SolverOutput, code: int, row: int) -> SolverOutput:
+        circuit = run.data["circuit"]
+        if circuit.on:
+            names = ("face_suction", "tip_flow", "aspirated_volume", "source_volume",
+                     "clot_volume")
+            parts = [run.data["circuit_initial"][:, None]] + run.data.get("_extra_parts", [])
+            rows = np.concatenate(parts, axis=1) if len(parts) > 1 else parts[0]
+            output.circuit = {k: rows[j].copy() for j, k in enumerate(names)}
+            output.circuit["final_state"] = circuit.z[:-2].copy()
+            output.circuit["initial_state"] = run.model.circuit.initial_state()
+        return output
 
 
-class _CircuitArrays:
-    """The coupled circuit for the kernel: packed step matrices, state, outputs.
+def _circuit_state(model: ChainModel, dt: float, times: np.ndarray) -> CircuitState:
+    """The coupled circuit for the kernel: exact step matrices of both modes and state."""
+    circuit = model.circuit
+    empty = StepMatrices(np.zeros((1, 1)), np.zeros((1, 2)), np.zeros((1, 2)),
+                         np.zeros((2, 1)), np.zeros((2, 2)))
+    if circuit is None:
+        return CircuitState(False, 0.0, empty, empty, np.zeros(1), np.zeros(2), np.zeros(2),
+                            0.0, np.zeros(1))
+    from thrombosim.suction.coupling import step_matrices
 
-    Each mode (open, corked) packs ``phi | g0 | g1`` in its first n+2 rows and
-    ``cz | d`` in the last two (see :func:`thrombosim.suction.coupling.step_matrices`).
-    """
-
-    def __init__(self, model: ChainModel, case: Case, dt: float, times: np.ndarray) -> None:
-        circuit = model.circuit
-        self.on = circuit is not None
-        if not self.on:
-            self.open = self.cork = np.zeros((1, 1))
-            self.z = np.zeros(1)
-            self.ps_t = self.ps_v = np.zeros(2)
-            self.area, self.t_contact = 0.0, 0.0
-            self.out = np.zeros((5, 1))
-            self.vclot = np.zeros(1)
-            return
-        from thrombosim.suction.coupling import step_matrices
-
-        self.circuit = circuit
-        self.open, self.cork = (self._pack(*step_matrices(circuit, dt, c)) for c in (False, True))
-        nz = self.open.shape[1] - 6
-        self.z = np.zeros(nz)
-        self.z[: nz - 2] = circuit.initial_state()
-        fine = np.linspace(0.0, times[-1], 2001)
-        self.ps_t = fine
-        self.ps_v = np.asarray(circuit.source_suction(fine), dtype=float)
-        self.area = circuit.face_area
-        self.t_contact = case.suction.contact_time
-        self.out = np.zeros((5, times.size))
-        self.vclot = np.zeros(1)
-
-    @staticmethod
-    def _pack(phi, g0, g1, cz, d) -> np.ndarray:
-        nz = phi.shape[0]
-        m = np.zeros((nz + 2, nz + 6))
-        m[:nz, :nz] = phi
-        m[:nz, nz:nz + 2] = g0
-        m[:nz, nz + 2:nz + 4] = g1
-        m[nz:, :nz] = cz
-        m[nz:, nz + 4:] = d
-        return m
-
-    def result(self, n: int) -> dict[str, np.ndarray] | None:
-        if not self.on:
-            return None
-        names = ("face_suction", "tip_flow", "aspirated_volume", "source_volume",
-                 "clot_volume")
-        out = {k: self.out[j, :n].copy() for j, k in enumerate(names)}
-        out["final_state"] = self.z[:-2].copy()
-        out["initial_state"] = self.circuit.initial_state()
-        return out
+    modes = [StepMatrices(*_padded(*step_matrices(circuit, dt, c))) for c in (False, True)]
+    nz = modes[0].phi.shape[0]
+    z = np.zeros(nz)
+    z[: nz - 2] = circuit.initial_state()
+    fine = np.linspace(0.0, times[-1], 2001)
+    return CircuitState(True, model.contact_time, modes[0], modes[1], z, fine,
+                        np.asarray(circuit.source_suction(fine), dtype=float),
+                        circuit.face_area, np.zeros(1))
 
 
-def _law_index(model: ChainModel) -> np.ndarray:
-    return np.ascontiguousarray(model.law_index, dtype=np.int64)
+def _padded(phi, g0, g1, cz, d):
+    """The step matrices as contiguous float arrays (the kernel's record fields)."""
+    return tuple(np.ascontiguousarray(np.asarray(m, dtype=float)) for m in (phi, g0, g1, cz, d))

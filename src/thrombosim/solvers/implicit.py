@@ -38,17 +38,27 @@ import math
 import numba
 import numpy as np
 
-from thrombosim.case.casefile import Case
-from thrombosim.errors import SolverError
 from thrombosim.model.chain import ChainModel
 from thrombosim.model.materials import spring_force
-from thrombosim.solvers.base import ProgressCallback, Solver, SolverOutput, output_times, register
+from thrombosim.solvers.base import (
+    EXTRACTED,
+    NEWTON_FAILED,
+    RUNNING,
+    SLIDING,
+    Run,
+    Solver,
+    SolverOptions,
+    SolverOutput,
+    Status,
+    register,
+)
 from thrombosim.solvers.explicit import _weakened
 
 logger = logging.getLogger(__name__)
 
 PENALTY_FACTOR = 1e3
-_MAX_NEWTON = 25
+_CHUNK_ROWS = 2000
+_MAX_NEWTON = 40
 _MAX_HALVINGS = 8
 
 
@@ -182,7 +192,7 @@ def _step(x0, xd0, xdd0, fint0, fext0, ffr0, anchor, stuck, t1, h, inertia, alph
     ab = np.empty((5, 2 * nf))
     rhs = np.empty(2 * nf)
     res = np.empty((nf, 2))
-    for _ in range(40):
+    for _ in range(_MAX_NEWTON):
         for k in range(nf):
             for c in range(2):
                 if inertia:
@@ -294,7 +304,7 @@ def _run(times, x, xd, xdd, fint, fext, ffr, anchor, stuck, out, inertia, alpha,
          check_sliding, row0, n_rows, max_halvings):  # pragma: no cover - compiled
     """Integrate output rows row0+1 .. row0+n_rows; returns (rows done, status, steps, t).
 
-    status: 0 running/completed, 1 extracted, 2 Newton failed, 3 sliding (quasi-static).
+    status: the kernel codes of :mod:`thrombosim.solvers.base`.
     """
     nf = x.shape[0]
     x1 = np.empty_like(x)
@@ -317,7 +327,7 @@ def _run(times, x, xd, xdd, fint, fext, ffr, anchor, stuck, out, inertia, alpha,
                 if ov > 0.0:
                     total += q_s * ov
             if load > total:
-                return jr, 3, steps, t1
+                return jr, SLIDING, steps, t1
         sub = 1
         t = t0
         while t < t1 - 1e-12 * (t1 - t0):
@@ -331,7 +341,7 @@ def _run(times, x, xd, xdd, fint, fext, ffr, anchor, stuck, out, inertia, alpha,
             if not ok:
                 sub *= 2
                 if sub > 2**max_halvings:
-                    return jr, 2, steps, t
+                    return jr, NEWTON_FAILED, steps, t
                 continue
             for k in range(nf):
                 if stuck1[k]:
@@ -357,24 +367,22 @@ def _run(times, x, xd, xdd, fint, fext, ffr, anchor, stuck, out, inertia, alpha,
             out[4, j, k] = ffr[k, 0]
             out[5, j, k] = ffr[k, 1]
         if check_extraction and x[nf - 1, 0] >= lc:
-            return jr + 1, 1, steps, t1
-    return n_rows, 0, steps, times[row0 + n_rows]
+            return jr + 1, EXTRACTED, steps, t1
+    return n_rows, RUNNING, steps, times[row0 + n_rows]
 
 
 class _ImplicitBase(Solver):
     inertia = True
 
-    def solve(self, model: ChainModel, case: Case, progress: ProgressCallback | None = None
-              ) -> SolverOutput:
-        alpha = case.solver.alpha if self.inertia else 0.0
+    def prepare(self, model: ChainModel, options: SolverOptions, times: np.ndarray) -> Run:
+        alpha = options.alpha if self.inertia else 0.0
         gamma, beta = 0.5 - alpha, 0.25 * (1.0 - alpha) ** 2
-        times = output_times(case)
         nf = model.n_faces
         mass = np.ascontiguousarray(np.stack([model.face_mass, model.face_mass_psi], axis=1))
         free = ~model.fixed
         x = np.zeros((nf, 2))
         xd = np.zeros((nf, 2))
-        xd[free, 0] = case.clot.initial_velocity if self.inertia else 0.0
+        xd[free, 0] = model.initial_velocity if self.inertia else 0.0
         k0 = model.small_strain_modulus * model.area / model.slice_length
         k_pen = PENALTY_FACTOR * float(np.max(np.maximum(k0, model.k_psi)))
         fint = np.zeros((nf, 2))
@@ -390,48 +398,53 @@ class _ImplicitBase(Solver):
         xdd = np.zeros((nf, 2))
         if self.inertia:
             xdd[free] = (fext - fint)[free] / mass[free]
-        anchor = np.zeros((nf, 2))
-        stuck = np.ones(nf, dtype=np.bool_)
-        slip = np.zeros(nf)
-        out = np.zeros((6, times.size, nf))
-        out[1, 0] = xd[:, 0]
-        check = bool(case.solver.stop_on_extraction and case.contact.model != "bonded")
-        sliding_check = (not self.inertia) and case.contact.model != "bonded"
-        row, status, steps, t_end = 0, 0, 0, 0.0
-        chunk = 2000
-        while row < times.size - 1 and status == 0:
-            n_rows = min(chunk, times.size - 1 - row)
-            done, status, nst, t_end = _run(
-                times, x, xd, xdd, fint, fext, ffr, anchor, stuck, out, self.inertia, alpha,
-                gamma, beta, mass, model.fixed, *args, model.tributary_lo, model.tributary_hi,
-                model.friction_static, model.friction_kinetic, model.slip_weakening_distance,
-                slip, model.contact_length, k_pen,
-                model.pressure_times, model.pressure_values, model.load_area,
-                model.torsion_ratio, check, sliding_check, row, n_rows, _MAX_HALVINGS)
-            row += done
-            steps += nst
-            if progress is not None:
-                progress(row / (times.size - 1))
-        warnings: list[str] = []
-        if status == 2:
-            raise SolverError(f"{self.name}: Newton did not converge at t = {t_end:.4g} s "
-                              f"even with the step cut {2**_MAX_HALVINGS} times; the material "
-                              "law may be outside its range. No results were written.")
-        if status == 3:
-            cap = float(np.sum(model.capacity(out[0, row])))
-            warnings.append(
-                f"quasi-static: at t = {t_end:.4g} s the suction force exceeds the static "
-                f"friction {cap:.4g} N: the clot slides and has no equilibrium; use "
-                "solver.method = 'newmark' or 'explicit' to follow the extraction")
-        n = row + 1
-        return SolverOutput(
-            method=self.name, time=times[:n].copy(), u=out[0, :n], v=out[1, :n],
-            psi=out[2, :n], vpsi=out[3, :n], friction_axial=out[4, :n],
-            friction_circumferential=out[5, :n],
-            status={0: "completed", 1: "extracted", 3: "sliding"}[status],
-            extraction_time=float(t_end) if status == 1 else None, steps_taken=steps,
-            time_step=case.solver.time_step, stable_time_step=model.stable_time_step(),
-            warnings=warnings)
+        initial = {"u": x[:, 0].copy(), "v": xd[:, 0].copy(), "psi": x[:, 1].copy(),
+                   "vpsi": xd[:, 1].copy(), "fx": ffr[:, 0].copy(), "fp": ffr[:, 1].copy()}
+        run = Run(model, options, times, options.output_step, 1, _CHUNK_ROWS, initial)
+        run.data.update(
+            x=x, xd=xd, xdd=xdd, fint=fint, fext=fext, ffr=ffr, anchor=np.zeros((nf, 2)),
+            stuck=np.ones(nf, dtype=np.bool_), slip=np.zeros(nf), alpha=alpha, gamma=gamma,
+            beta=beta, mass=mass, args=args, k_pen=k_pen,
+            check=bool(options.stop_on_extraction and model.can_slide),
+            sliding_check=(not self.inertia) and model.can_slide)
+        return run
+
+    def advance(self, run: Run, row0: int, n_rows: int, buffers: dict[str, np.ndarray]
+                ) -> tuple[int, int, float]:
+        d, model = run.data, run.model
+        out = np.stack([buffers[k][: n_rows + 1] for k in ("u", "v", "psi", "vpsi", "fx",
+                                                          "fp")])
+        times = run.times[row0:row0 + n_rows + 1]
+        done, code, nst, t_end = _run(
+            times, d["x"], d["xd"], d["xdd"], d["fint"], d["fext"], d["ffr"], d["anchor"],
+            d["stuck"], out, self.inertia, d["alpha"], d["gamma"], d["beta"], d["mass"],
+            model.fixed, *d["args"], model.tributary_lo, model.tributary_hi,
+            model.friction_static, model.friction_kinetic, model.slip_weakening_distance,
+            d["slip"], model.contact_length, d["k_pen"], model.pressure_times,
+            model.pressure_values, model.load_area, model.torsion_ratio, d["check"],
+            d["sliding_check"], 0, n_rows, _MAX_HALVINGS)
+        for j, k in enumerate(("u", "v", "psi", "vpsi", "fx", "fp")):
+            buffers[k][: n_rows + 1] = out[j]
+        run.steps += int(nst)
+        run.step_cuts += max(int(nst) - int(done), 0)
+        if code == SLIDING:
+            d["sliding_time"] = float(t_end)
+        return int(done), int(code), float(t_end)
+
+    def failure_message(self, run: Run, status: Status, t_end: float) -> str:
+        return (f"{self.name}: Newton did not converge at t = {t_end:.4g} s even with the "
+                f"step cut {2**_MAX_HALVINGS} times; the material law may be outside its "
+                "range. No results were written.")
+
+    def finish(self, run: Run, output: SolverOutput, code: int, row: int) -> SolverOutput:
+        if code == SLIDING:
+            cap = float(np.sum(run.model.capacity(output.u[-1])))
+            output.warnings.append(
+                f"quasi-static: at t = {run.data['sliding_time']:.4g} s the suction force "
+                f"exceeds the static friction {cap:.4g} N: the clot slides and has no "
+                "equilibrium; use solver.method = 'newmark' or 'explicit' to follow the "
+                "extraction")
+        return output
 
 
 @register

@@ -2,33 +2,41 @@
 
 - :mod:`.elements`: blood, line sections (Poiseuille R, inertance I, wall compliance C),
   vacuum sources (pump + canister, syringe air pocket, table), catheter tip.
-- :mod:`.circuit`: the bond graph and its linear state space (inputs [p_s, q_clot],
-  outputs [face suction, flow]) for coupling with the clot solvers.
-- :mod:`.coupling`: exact fixed-step advance for a clot solver (face suction affine in
-  the clot flow).
-- :mod:`.simulate`: stand-alone response p_face(t), Q(t), aspirated volume, time to 90 %.
 - :mod:`.devices`: presets of real pumps, syringes, catheters and tubing with citations.
+- :mod:`.circuit`: the bond graph and its linear state space (inputs [p_s, q_clot],
+  outputs [face suction, flow]), with column separation at the sealed face.
+- :mod:`.coupling`: the exact fixed-step advance shared by the stand-alone simulation and
+  the coupled clot solver (face suction affine in the clot flow).
+- :mod:`.simulate`: stand-alone response p_face(t), Q(t), aspirated volume, time to 90 %.
 - :mod:`.bgt`: optional cross-check with BondGraphTools.
 """
 
-from thrombosim.suction.circuit import Cell, Circuit
-from thrombosim.suction.coupling import CircuitStepper
-from thrombosim.suction.devices import LINES, SOURCES, line_preset, make_circuit, source_preset
-from thrombosim.suction.elements import (
-    Blood,
-    Line,
-    Source,
-    Tip,
-    fluid_inertance,
-    gas_compliance,
-    poiseuille_resistance,
-    wall_compliance,
-)
-from thrombosim.suction.simulate import CircuitResult, simulate_circuit
+from importlib import import_module
+from typing import Any
 
-__all__ = [
-    "Blood", "Cell", "Circuit", "CircuitResult", "CircuitStepper", "LINES", "Line", "SOURCES",
-    "Source", "Tip",
-    "fluid_inertance", "gas_compliance", "line_preset", "make_circuit",
-    "poiseuille_resistance", "simulate_circuit", "source_preset", "wall_compliance",
-]
+# name -> module; imported on first use so that ``thrombosim.suction.cli`` stays light
+_EXPORTS = {
+    "Cell": "circuit", "Circuit": "circuit", "make_circuit": "circuit",
+    "CircuitSteps": "coupling", "Step": "coupling", "circuit_step": "coupling",
+    "circuit_steps": "coupling",
+    "LINES": "devices", "SOURCES": "devices", "line_preset": "devices",
+    "source_preset": "devices",
+    "Blood": "elements", "Line": "elements", "Source": "elements", "Tip": "elements",
+    "fluid_inertance": "elements", "gas_compliance": "elements",
+    "poiseuille_resistance": "elements", "wall_compliance": "elements",
+    "CircuitResult": "simulate", "simulate_circuit": "simulate",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _EXPORTS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -19,18 +19,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from thrombosim.errors import ExternalToolError
 from thrombosim.suction.circuit import Circuit
 
 
 def _import_bgt():
-    try:
-        import BondGraphTools as bgt  # noqa: N813 - the package's own name
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ExternalToolError("BondGraphTools", "not installed: pip install BondGraphTools "
-                                "(optional; only for checking the circuit's equations)"
-                                ) from exc
-    return bgt
+    from thrombosim.engines import import_optional
+
+    return import_optional("BondGraphTools", "bondgraph",
+                           hint="optional; only for checking the circuit's equations")
 
 
 def build_model(circuit: Circuit, corked: bool = True):
@@ -103,8 +99,9 @@ def derived_state_space(circuit: Circuit, corked: bool = True) -> tuple[np.ndarr
 
     Inputs are ``[p_s, q_clot]`` as in :meth:`Circuit.state_space`.
     """
-    import sympy
+    from thrombosim.engines import import_optional
 
+    sympy = import_optional("sympy", "bondgraph")
     model, scale = build_model(circuit, corked)
     relations = model.constitutive_relations
     state_vars = model.state_vars

@@ -38,10 +38,25 @@ Equations::
     node k<n: C_k ds_k/dt = Q_k - Q_{k+1}
     face:     C_n ds_n/dt = Q_n - G_tip s_n - q_clot           (G_tip = 1/R_tip or 1/R_leak or 0)
     outputs:  y = [s_n, Q_in],  Q_in = G_tip s_n + q_clot       (flow entering the tip)
+
+Column separation at the face. A liquid cannot hold a suction beyond its cavitation
+suction s_cav = p_atm - p_vapour (:attr:`Blood.cavitation_suction`, 95 kPa for blood at
+37 C). A column moving towards the pump that is stopped by the sealed face (the water
+hammer of a sudden seal, Joukowsky's rho c v: ~100 kPa for 0.8 m/s in a 0.068 in
+catheter) or pulled by a suction step would drive the face node past it; a vapour cavity
+then opens between the clot and the column (the discrete vapour cavity model, Bergant,
+Simpson and Tijsseling, "Water hammer with column separation: a historical review",
+J. Fluids Struct. 22, 2006, 135-171). The face stays at s_cav, the last state keeps the
+node's volume balance (cavity volume C_n (s_n - s_cav)) and the column is decelerated by
+s_cav until the cavity has closed again::
+
+    cavity:   I_n dQ_n/dt = s_{n-1} - s_cav - R_n Q_n
+              C_n ds_n/dt = Q_n - G_tip s_cav - q_clot,        y = [s_cav, G_tip s_cav + q_clot]
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -49,9 +64,11 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 
+from thrombosim.case.fields import section_to_dict, spec_of
+from thrombosim.case.units import format_quantity, parse_quantity, si_to, si_unit
 from thrombosim.errors import ParameterError
+from thrombosim.suction.devices import LINES, SOURCES, line_preset, source_preset
 from thrombosim.suction.elements import Blood, Line, Source, Tip
 
 
@@ -88,7 +105,7 @@ class Circuit:
 
     def __post_init__(self) -> None:
         if len(self.lines) == 0:
-            raise ParameterError("suction.lines", self.lines, "at least one line section")
+            raise ParameterError("circuit.lines", self.lines, "at least one line section")
 
     # ------------------------------------------------------------------ structure
     @classmethod
@@ -101,8 +118,8 @@ class Circuit:
         (``{"preset": "catheter-0.068in", "length": "150 cm"}``). Lines run from the source
         to the tip. Unknown keys raise :class:`~thrombosim.errors.ParameterError`.
         """
-        from thrombosim.suction.devices import LINES, SOURCES
-
+        if data is not None and not isinstance(data, Mapping):
+            raise ParameterError(path, data, "a table with source, lines, tip, blood")
         data = dict(data or {})
         allowed = {"source", "lines", "tip", "blood"}
         for key in data:
@@ -112,6 +129,8 @@ class Circuit:
         raw_lines = data.get("lines", [{"name": "catheter"}])
         if isinstance(raw_lines, str | Mapping) or not isinstance(raw_lines, Sequence):
             raise ParameterError(f"{path}.lines", raw_lines, "a list of line tables or names")
+        if len(raw_lines) == 0:
+            raise ParameterError(f"{path}.lines", raw_lines, "at least one line section")
         lines = tuple(Line.from_mapping(_resolve(d, LINES, f"{path}.lines[{j}]"),
                                         f"{path}.lines[{j}]")
                       for j, d in enumerate(raw_lines))
@@ -120,6 +139,13 @@ class Circuit:
                    lines=lines,
                    tip=Tip.from_mapping(data.get("tip"), f"{path}.tip"),
                    blood=Blood.from_mapping(data.get("blood"), f"{path}.blood"))
+
+    def to_mapping(self) -> dict[str, Any]:
+        """The circuit as a mapping of user quantities that :meth:`from_mapping` reloads."""
+        return {"source": _exact_mapping(self.source),
+                "lines": [_exact_mapping(line) for line in self.lines],
+                "tip": _exact_mapping(self.tip),
+                "blood": _exact_mapping(self.blood)}
 
     def cells(self) -> tuple[Cell, ...]:
         """Lumped cells from the source to the tip (each line split in ``segments``)."""
@@ -150,6 +176,16 @@ class Circuit:
         return names
 
     @property
+    def face_index(self) -> int:
+        """Index of the face suction s_n in the state vector."""
+        return len(self.state_names()) - 1
+
+    @property
+    def cavitation_suction(self) -> float:
+        """Suction at which the blood at the sealed face cavitates [Pa]."""
+        return self.blood.cavitation_suction
+
+    @property
     def face_area(self) -> float:
         """Modulus of the transformer: loaded face area A_face [m^2]."""
         d = self.tip.face_diameter or self.lines[-1].inner_diameter
@@ -167,6 +203,10 @@ class Circuit:
     def source_suction(self, t: np.ndarray | float) -> np.ndarray:
         """Input p_s(t): source suction magnitude [Pa] at time t [s]."""
         return self.source.source_suction(t)
+
+    def source_suction_table(self, t_end: float) -> tuple[np.ndarray, np.ndarray]:
+        """Input p_s(t) on [0, t_end] as exact piecewise-linear corners ([s], [Pa])."""
+        return self.source.suction_breakpoints(t_end)
 
     def total_resistance(self, corked: bool = False) -> float:
         """Series resistance from the source to the blood [Pa s / m^3] (pump included)."""
@@ -245,21 +285,6 @@ class Circuit:
         g = self.tip_conductance(corked) if tip_conductance is None else float(tip_conductance)
         return tuple(m.copy() for m in _state_space(self, g))
 
-    def discrete_state_space(self, dt: float, corked: bool = True) -> tuple[np.ndarray, ...]:
-        """Exact zero-order-hold discretisation x_{k+1} = Ad x_k + Bd u_k for a step dt [s].
-
-        Unconditionally stable (matrix exponential), for coupling with a clot solver whose
-        step is far longer than the circuit's fastest time constant. Returns
-        ``(Ad, Bd, C, D)``.
-        """
-        a, b, c, d = self.state_space(corked)
-        n, m = b.shape
-        big = np.zeros((n + m, n + m))
-        big[:n, :n] = a * dt
-        big[:n, n:] = b * dt
-        e = scipy.linalg.expm(big)
-        return e[:n, :n], e[:n, n:], c, d
-
     def initial_state(self) -> np.ndarray:
         """State at t = 0: blood at rest, line at zero suction; canister at full vacuum if
         the pump is ``precharged``."""
@@ -276,7 +301,8 @@ class Circuit:
 
     def stored_volume(self, states: np.ndarray) -> np.ndarray:
         """Lumen volume squeezed out of the line by suction, sum C_k s_k [m^3] (states along
-        the last axis). d/dt of it is Q_1 - Q_in: what reaches the source beyond the inflow."""
+        the last axis), the cavity at the face included (its state is the node's volume over
+        C_n). d/dt of it is Q_1 - Q_in: what reaches the source beyond the inflow."""
         c = np.array([cell.compliance for cell in self.cells()])
         off = 1 if self.has_source_state else 0
         return np.asarray(states)[..., off + 1::2] @ c
@@ -285,6 +311,31 @@ class Circuit:
         """Flow into the canister or syringe, Q_1 [m^3/s] (states along the last axis)."""
         off = 1 if self.has_source_state else 0
         return np.asarray(states)[..., off]
+
+
+def _exact_text(value: float, unit: str) -> str:
+    """``value`` [SI] written in ``unit`` so that it reads back to the same float (else in
+    the SI unit of the dimension, which reads back exactly)."""
+    for text in (format_quantity(value, unit, digits=12), f"{si_to(value, unit)!r} {unit}"):
+        if parse_quantity(text, unit, "value") == value:
+            return text
+    return f"{float(value)!r} {si_unit(unit)}"
+
+
+def _exact_mapping(section: Any) -> dict[str, Any]:
+    """A section as user quantities that reload to the identical values."""
+    out = section_to_dict(section)
+    for f in dataclasses.fields(section):
+        spec = spec_of(f)
+        value = getattr(section, f.name)
+        if spec is None or value is None or not spec.unit:
+            continue
+        if spec.kind == "quantity":
+            out[f.name] = _exact_text(value, spec.unit)
+        elif spec.kind == "array":
+            out[f.name] = [_exact_text(v, spec.unit) for v in value]
+            out.pop(f"{f.name}_unit", None)
+    return out
 
 
 def _resolve(raw: Any, presets: Mapping[str, Mapping[str, Any]], path: str) -> Any:
@@ -354,3 +405,26 @@ def _state_space(circuit: Circuit, g_tip: float) -> tuple[np.ndarray, ...]:
     for arr in (a, b, c, d):
         arr.setflags(write=False)
     return a, b, c, d
+
+
+def make_circuit(source: str | Source = "penumbra-pump",
+                 catheter: str | Line = "catheter-0.068in",
+                 tubing: str | Line | None = "tubing-standard",
+                 tip: Tip | None = None, blood: Blood | None = None) -> Circuit:
+    """Assemble a circuit source -> tubing -> catheter -> tip from presets or elements.
+
+    Parameters
+    ----------
+    source, catheter, tubing : str or element
+        Preset names (:data:`SOURCES`, :data:`LINES`) or built elements; ``tubing=None``
+        connects the catheter straight to the source.
+    tip, blood : optional
+        Defaults: :class:`Tip` (face = catheter lumen, sealed when corked) and
+        :class:`Blood`.
+    """
+    src = source_preset(source) if isinstance(source, str) else source
+    cat = line_preset(catheter) if isinstance(catheter, str) else catheter
+    lines = [cat]
+    if tubing is not None:
+        lines.insert(0, line_preset(tubing) if isinstance(tubing, str) else tubing)
+    return Circuit(source=src, lines=tuple(lines), tip=tip or Tip(), blood=blood or Blood())

@@ -1,26 +1,56 @@
-"""Command-line entry points of the suction circuit and the helix torque models.
+"""Command-line entry points of the suction circuit (``circuit``) and the helix torques
+(``helix``), added to ``thrombosim`` by :func:`add_parsers`.
 
-Wired into ``thrombosim.cli`` by the lead through :func:`add_parser` (``circuit``) and
-:func:`add_helix_parser` (``helix``); each registers its handler as ``handler``.
+Every option is validated by a field spec, as a case-file key is; output files are
+checked before anything is computed and written atomically.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
-import os
-import sys
-import tempfile
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
-import numpy as np
+from thrombosim.case.fields import Section, number, parse_field, quantity
+from thrombosim.cli_common import dumps
+from thrombosim.errors import CostError, OutputPathError, ParameterError
 
-from thrombosim.case.units import parse_quantity
-from thrombosim.suction.devices import LINES, SOURCES, make_circuit
-from thrombosim.suction.simulate import simulate_circuit
+#: Largest number of output steps of ``thrombosim circuit``.
+MAX_CIRCUIT_STEPS = 2_000_000
+
+#: Presets, repeated here so that building the parser does not import the package's numerics.
+SOURCE_PRESETS = ("aspire", "penumbra-pump", "penumbra-pump-precharged", "syringe-60ml",
+                  "vaclok-60ml")
+CATHETER_PRESETS = ("catheter-0.040in", "catheter-0.054in", "catheter-0.064in",
+                    "catheter-0.068in", "catheter-0.071in", "catheter-0.088in")
+TUBING_PRESETS = ("tubing-standard", "none")
+
+
+@dataclass(frozen=True)
+class CircuitRunOptions(Section):
+    """Options of ``thrombosim circuit``."""
+
+    duration: float = quantity("s", "10 s", "simulated time", gt=0, le=3600)
+    dt: float = quantity("ms", "1 ms", "output step", gt=0, le=1e5)
+    contact: float | None = quantity("s", "0 s", "when the clot corks the tip", ge=0,
+                                     le=3600)
+
+    section_path: ClassVar[str] = "circuit"
+
+
+@dataclass(frozen=True)
+class HelixOptions(Section):
+    """Options of ``thrombosim helix``."""
+
+    force: float = quantity("N", "0.2 N", "axial suction force on the clot", gt=0, le=100)
+    flow: float = quantity("mL/s", "2 mL/s", "flow through the tip (swirl torque)", ge=0,
+                           le=1000)
+    friction: float = number(0.15, "clot-rib friction coefficient", ge=0, le=5)
+
+    section_path: ClassVar[str] = "helix"
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -30,10 +60,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         description="Simulate the aspiration circuit alone: suction at the clot face, flow, "
                     "aspirated volume and time to 90 %% of the source vacuum. Prints a JSON "
                     "summary.")
-    p.add_argument("--source", default="penumbra-pump", choices=sorted(SOURCES))
-    p.add_argument("--catheter", default="catheter-0.068in",
-                   choices=sorted(n for n in LINES if n.startswith("catheter")))
-    p.add_argument("--tubing", default="tubing-standard",
+    p.add_argument("--source", default="penumbra-pump", choices=SOURCE_PRESETS)
+    p.add_argument("--catheter", default="catheter-0.068in", choices=CATHETER_PRESETS)
+    p.add_argument("--tubing", default="tubing-standard", choices=TUBING_PRESETS,
                    help="tubing preset or 'none' (default tubing-standard)")
     p.add_argument("--contact", default="0 s",
                    help="time the clot corks the tip, e.g. '2 s'; 'never' for an open tip")
@@ -41,22 +70,69 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--dt", default="1 ms", help="output step (default 1 ms)")
     p.add_argument("--csv", help="write time, face suction, flow, volume to this CSV")
     p.add_argument("--suction-table",
-                   help="write the face suction as a [suction] profile table (CSV: time [s], "
-                        "pressure [kPa]) for a case file's profile = 'table'")
+                   help="write the face suction as a profile table (CSV: time [s], "
+                        "pressure [kPa]) for a case file's suction.profile = 'table'")
     p.add_argument("--plot", help="write a PNG plot to this path")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace existing --csv, --suction-table or --plot files")
     p.add_argument("--describe", action="store_true", help="also print the bond graph")
     p.set_defaults(handler=cmd_circuit)
     return p
 
 
+def _circuit_options(args: argparse.Namespace) -> tuple[float, float, float]:
+    """(duration [s], dt [s], contact [s], inf for never), validated."""
+    duration = parse_field(CircuitRunOptions, "duration", args.duration, "--duration")
+    dt = parse_field(CircuitRunOptions, "dt", args.dt, "--dt")
+    if str(args.contact).strip().lower() == "never":
+        contact = math.inf
+    else:
+        contact = parse_field(CircuitRunOptions, "contact", args.contact, "--contact")
+    if duration / dt > MAX_CIRCUIT_STEPS:
+        raise CostError("--dt", args.dt, f"at most {MAX_CIRCUIT_STEPS} steps over --duration",
+                        hint=f"{duration / dt:.3g} steps asked")
+    return duration, dt, contact
+
+
+def _output_paths(args: argparse.Namespace) -> dict[str, Path]:
+    """The requested output files, each checked before any computation."""
+    from thrombosim.output.policy import check_output_file
+
+    out: dict[str, Path] = {}
+    for label, value in (("--csv", args.csv), ("--suction-table", args.suction_table),
+                         ("--plot", args.plot)):
+        if value is None:
+            continue
+        try:
+            path = check_output_file(value, args.overwrite)
+        except OutputPathError as exc:
+            raise OutputPathError(label, value, exc.allowed, exc.hint) from None
+        if path in out.values():
+            raise OutputPathError(label, value, "a file name not given to another option")
+        out[label] = path
+    return out
+
+
 def cmd_circuit(args: argparse.Namespace) -> int:
     """Handler of ``thrombosim circuit``."""
-    tubing = None if args.tubing.lower() == "none" else args.tubing
+    duration, dt, contact = _circuit_options(args)
+    outputs = _output_paths(args)
+    if args.suction_table is not None:
+        from thrombosim.case.casefile import MAX_TABLE_ROWS
+
+        if duration / dt + 2 > MAX_TABLE_ROWS:
+            raise ParameterError("--suction-table", args.suction_table,
+                                 f"a table of at most {MAX_TABLE_ROWS} rows (what a case "
+                                 "loads)", hint="use a longer --dt or a shorter --duration")
+
+    import numpy as np
+
+    from thrombosim.output.policy import atomic_output_file
+    from thrombosim.suction.circuit import make_circuit
+    from thrombosim.suction.simulate import simulate_circuit
+
+    tubing = None if args.tubing == "none" else args.tubing
     circuit = make_circuit(args.source, args.catheter, tubing)
-    duration = parse_quantity(args.duration, "s", "--duration")
-    dt = parse_quantity(args.dt, "s", "--dt")
-    contact = math.inf if args.contact.lower() == "never" else parse_quantity(
-        args.contact, "s", "--contact")
     t = np.arange(0.0, duration + 0.5 * dt, dt)
     if math.isfinite(contact) and 0 < contact < duration:
         t = np.union1d(t, [contact])
@@ -64,44 +140,58 @@ def cmd_circuit(args: argparse.Namespace) -> int:
     if args.describe:
         print(circuit.describe())
     summary = {"source": args.source, "catheter": args.catheter, "tubing": tubing,
+               "source_vacuum_kPa": circuit.source.suction / 1e3,
+               "cavitation_suction_kPa": circuit.cavitation_suction / 1e3,
                **result.summary()}
-    print(json.dumps(summary, indent=2))
-    if args.csv:
-        _write_atomic(Path(args.csv), lambda f: _write_csv(f, result))
-    if args.suction_table:
-        _write_atomic(Path(args.suction_table), lambda f: write_suction_table(f, result))
-    if args.plot:
-        _save_plot(Path(args.plot), result)
+    if "--suction-table" in outputs:
+        check_suction_table(result)
+    writers = {"--csv": lambda f: _write_csv(f, result),
+               "--suction-table": lambda f: write_suction_table(f, result)}
+    for label, path in outputs.items():
+        with atomic_output_file(path, args.overwrite) as tmp:
+            if label == "--plot":
+                _save_plot(tmp, result)
+            else:
+                with open(tmp, "w", newline="") as f:
+                    writers[label](f)
+    print(dumps(summary))
     return 0
 
 
+def check_suction_table(result: Any) -> None:
+    """Refuse a response that no suction profile table can hold.
+
+    A face pressure above the reference (negative suction, e.g. a cavity collapsing against
+    the clot) is a push on the clot, which a suction profile cannot represent.
+    """
+    low = float(min(result.face_suction))
+    if low < 0:
+        raise ParameterError("--suction-table", f"{low / 1e3:.4g} kPa",
+                             "a face suction >= 0 at every instant",
+                             hint="the face pressure rose above the reference: no "
+                                  "suction profile represents a push on the clot")
+
+
 def write_suction_table(handle: Any, result: Any) -> None:
-    """Face suction as the core's profile table: header, then time [s], pressure [kPa]."""
+    """Face suction as the case's profile table: header, then time [s], suction [kPa].
+
+    The values are suction magnitudes (>= 0), how the case loader reads a table of
+    positive pressures (:func:`check_suction_table` first).
+    """
     w = csv.writer(handle)
     w.writerow(["time", "pressure"])
     for t, s in zip(result.time, result.face_suction, strict=True):
-        w.writerow([f"{t:.9g}", f"{s / 1e3:.9g}"])
+        w.writerow([f"{t:.12g}", f"{s / 1e3:.12g}"])
 
 
 def _write_csv(handle: Any, result: Any) -> None:
     w = csv.writer(handle)
     w.writerow(["time_s", "face_suction_Pa", "flow_m3s", "aspirated_volume_m3",
-                "source_suction_Pa", "face_force_N"])
+                "source_suction_Pa", "face_force_N", "cavity_volume_m3"])
     for row in zip(result.time, result.face_suction, result.flow, result.aspirated_volume,
-                   result.source_suction, result.face_force, strict=True):
+                   result.source_suction, result.face_force, result.cavity_volume,
+                   strict=True):
         w.writerow([f"{v:.9g}" for v in row])
-
-
-def _write_atomic(path: Path, write: Any) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="") as f:
-            write(f)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
 
 
 def _save_plot(path: Path, result: Any) -> None:
@@ -114,50 +204,49 @@ def _save_plot(path: Path, result: Any) -> None:
 
     axes = plot_circuit(result)
     fig = axes[0].figure
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".png")
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=120)
-        os.replace(tmp, path)
+        fig.savefig(path, dpi=120, format="png")
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def add_helix_parser(subparsers: Any) -> argparse.ArgumentParser:
-    """Register ``helix``: torque and traction-torsion ratio of the helix presets."""
+    """Register ``helix``: torque of the helix presets at a suction force and flow."""
     p = subparsers.add_parser(
         "helix", help="torque of the helical-tip presets (engagement and swirl)",
-        description="For each helix preset: lead angle, engagement torque and ratio "
-                    "T/(F R) at the given suction force, and swirl torque at the given flow.")
+        description="For each helix preset: lead angle, engagement torque and its ratio "
+                    "T/(F R_lumen) at the given suction force, and swirl torque at the given "
+                    "flow. Prints a JSON object.")
     p.add_argument("--force", default="0.2 N", help="axial suction force (default 0.2 N)")
     p.add_argument("--flow", default="2 mL/s", help="flow for the swirl torque (default 2 mL/s)")
-    p.add_argument("--friction", type=float, default=None,
+    p.add_argument("--friction", default="0.15",
                    help="clot-rib friction coefficient (default 0.15)")
     p.set_defaults(handler=cmd_helix)
     return p
 
 
 def cmd_helix(args: argparse.Namespace) -> int:
-    """Handler of ``thrombosim helix``: prints one JSON object per preset."""
+    """Handler of ``thrombosim helix``: prints one JSON object per preset.
+
+    ``torque_per_force_lumen_radius`` is T/(F R_lumen); the case field
+    ``suction.torsion_ratio`` is T/(F r_clot), equal to it for a clot whose face fills the
+    lumen.
+    """
+    force = parse_field(HelixOptions, "force", args.force, "--force")
+    flow = parse_field(HelixOptions, "flow", args.flow, "--flow")
+    mu = parse_field(HelixOptions, "friction", args.friction, "--friction")
     from thrombosim import helix
 
-    force = parse_quantity(args.force, "N", "--force")
-    flow = parse_quantity(args.flow, "mL/s", "--flow")
-    mu = helix.RIB_FRICTION if args.friction is None else args.friction
     rows = {}
     for name in helix.HELIX_PRESETS:
         g = helix.helix_preset(name)
         s = helix.torque_summary(g, force, flow, mu)
         rows[name] = {"rib_height_mm": g.rib_height * 1e3, "pitch_mm": g.pitch * 1e3,
                       "lead_angle_deg": round(s["lead_angle_deg"], 2),
-                      "torsion_ratio": round(s["torsion_ratio"], 4),
+                      "torque_per_force_lumen_radius": round(s["torsion_ratio"], 4),
                       "engagement_torque_uNm": s["engagement_torque_Nm"] * 1e6,
                       "swirl_torque_nNm": s["swirl_torque_Nm"] * 1e9}
-    json.dump(rows, sys.stdout, indent=2)
-    print()
+    print(dumps(rows))
     return 0
 
 
@@ -165,17 +254,3 @@ def add_parsers(subparsers: Any) -> None:
     """Add the ``circuit`` and ``helix`` commands to the ``thrombosim`` command line."""
     add_parser(subparsers)
     add_helix_parser(subparsers)
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry (``python -m thrombosim.suction.cli circuit ...``)."""
-    parser = argparse.ArgumentParser(prog="thrombosim")
-    sub = parser.add_subparsers(dest="command", required=True)
-    add_parser(sub)
-    add_helix_parser(sub)
-    args = parser.parse_args(argv)
-    return args.handler(args)
-
-
-if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(main())

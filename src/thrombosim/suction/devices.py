@@ -26,8 +26,7 @@ from types import MappingProxyType
 from typing import Any
 
 from thrombosim.errors import ParameterError
-from thrombosim.suction.circuit import Circuit
-from thrombosim.suction.elements import Blood, Line, Source, Tip
+from thrombosim.suction.elements import Line, Source
 
 _NOTE = "Penumbra/Stryker/Medtronic catheters of this class; length and wall assumed"
 
@@ -117,29 +116,6 @@ def line_preset(name: str, **overrides: Any) -> Line:
     """A :class:`Line` preset by name (see :data:`LINES`), with optional overrides."""
     return Line.from_mapping({**_lookup(LINES, name, "suction.line"), **overrides},
                              f"line[{name}]")
-
-
-def make_circuit(source: str | Source = "penumbra-pump",
-                 catheter: str | Line = "catheter-0.068in",
-                 tubing: str | Line | None = "tubing-standard",
-                 tip: Tip | None = None, blood: Blood | None = None) -> Circuit:
-    """Assemble a circuit source -> tubing -> catheter -> tip from presets or elements.
-
-    Parameters
-    ----------
-    source, catheter, tubing : str or element
-        Preset names (:data:`SOURCES`, :data:`LINES`) or built elements; ``tubing=None``
-        connects the catheter straight to the source.
-    tip, blood : optional
-        Defaults: :class:`Tip` (face = catheter lumen, sealed when corked) and
-        :class:`Blood`.
-    """
-    src = source_preset(source) if isinstance(source, str) else source
-    cat = line_preset(catheter) if isinstance(catheter, str) else catheter
-    lines = [cat]
-    if tubing is not None:
-        lines.insert(0, line_preset(tubing) if isinstance(tubing, str) else tubing)
-    return Circuit(source=src, lines=tuple(lines), tip=tip or Tip(), blood=blood or Blood())
 
 
 def citation(name: str) -> str:

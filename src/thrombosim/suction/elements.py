@@ -111,13 +111,24 @@ class Blood(Section):
         blood (Ku, Annu. Rev. Fluid Mech. 29, 1997, 399-434: 3-4 mPa s).
     bulk_modulus : float
         [Pa]. Default 2.2 GPa (water).
+    vapour_pressure : float
+        Absolute pressure at which the blood cavitates [Pa]. Default 6.3 kPa, the vapour
+        pressure of water at 37 C (6.28 kPa). Below it the liquid column separates from a
+        sealed clot face instead of sustaining tension.
     """
 
     density: float = quantity("kg/m**3", "1060 kg/m**3", "blood density", gt=0, le=5000)
     viscosity: float = quantity("mPa*s", "3.5 mPa*s", "blood dynamic viscosity", gt=0, le=1000)
     bulk_modulus: float = quantity("GPa", "2.2 GPa", "bulk modulus of blood", gt=0)
+    vapour_pressure: float = quantity("kPa", "6.3 kPa", "absolute pressure at which blood "
+                                      "cavitates", ge=0, lt=ATMOSPHERIC_PRESSURE / 1e3)
 
     section_path: ClassVar[str] = "blood"
+
+    @property
+    def cavitation_suction(self) -> float:
+        """Largest suction the blood can sustain, p_atm - p_vapour [Pa]."""
+        return ATMOSPHERIC_PRESSURE - self.vapour_pressure
 
 
 @dataclass(frozen=True)
@@ -283,6 +294,31 @@ class Source(Section):
             ramp = np.ones_like(t)
         return self.suction * ramp
 
+    def suction_breakpoints(self, t_end: float) -> tuple[np.ndarray, np.ndarray]:
+        """The input s_s(t) on [0, t_end] as the exact corners of a piecewise-linear curve.
+
+        Parameters
+        ----------
+        t_end : float
+            Last instant needed [s].
+
+        Returns
+        -------
+        times, suction : numpy.ndarray
+            Increasing instants [s] from 0 to at least ``t_end`` and the suction there [Pa];
+            linear interpolation between them, held after the last, reproduces
+            :meth:`source_suction` exactly for t >= 0.
+        """
+        end = max(float(t_end), 0.0)
+        if self.kind == "table":
+            knots = [t for t in self.times if 0.0 < t < end]
+            times = np.array([0.0, *knots, max(end, float(self.times[-1]))])
+        elif self.rise_time > 0 and not (self.kind == "pump" and self.precharged):
+            times = np.array([0.0, self.rise_time, max(end, 2.0 * self.rise_time)])
+        else:
+            times = np.array([0.0, max(end, 1.0)])
+        return times, np.asarray(self.source_suction(times), dtype=float)
+
     section_path: ClassVar[str] = "source"
 
 
@@ -305,8 +341,7 @@ class Tip(Section):
         resistance rises as R_open + R_rest xi / (1 - xi), xi = (t - t_contact) /
         closing_time, R_rest the resistance of the rest of the circuit, so that the
         quasi-steady flow falls linearly to zero (the classic valve-closure law of
-        water-hammer analysis). Used by the stand-alone simulation; a coupled clot model
-        sets the flow itself.
+        water-hammer analysis).
     """
 
     face_diameter: float | None = quantity("mm", None, "loaded clot-face diameter", gt=0, le=20)

@@ -1,0 +1,118 @@
+"""Registries of the material laws and contact models a case can name.
+
+Each entry declares, once, what the rest of the package needs to know about a model:
+the case fields it reads (which are then required or refused as unused), its table
+columns, whether it is a per-spring law, and its code in the compiled kernels. The case
+validation, the chain (:mod:`thrombosim.model.materials`, :mod:`thrombosim.model.contact`)
+and the FEM deck all look models up here instead of comparing names.
+
+This module imports nothing heavy: the case layer uses it at load time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class MaterialLawSpec:
+    """What a material law (``clot.material.model``) reads and how the kernels know it.
+
+    Attributes
+    ----------
+    name : str
+        The model name in the case file.
+    required : tuple of tuple of str
+        Alternatives of required field sets: one of them must be given in full.
+    table : tuple of str or None
+        ``(x field, y field)`` of a tabulated law.
+    per_spring : bool
+        True when the law gives the force of one spring (does not converge with N).
+    doc : str
+        One line for the reference.
+    """
+
+    name: str
+    required: tuple[tuple[str, ...], ...]
+    table: tuple[str, str] | None = None
+    per_spring: bool = False
+    doc: str = ""
+
+    @property
+    def fields(self) -> frozenset[str]:
+        """Every material field this law may read."""
+        out = {f for group in self.required for f in group}
+        if self.table:
+            out |= set(self.table)
+        return frozenset(out)
+
+
+#: fields of ``[clot.material]`` that every law may carry (placement along the clot)
+COMMON_MATERIAL_FIELDS = frozenset({"model", "start", "end"})
+
+MATERIAL_LAWS: dict[str, MaterialLawSpec] = {
+    spec.name: spec for spec in (
+        MaterialLawSpec("linear", (("youngs_modulus",),), doc="Young's modulus E"),
+        MaterialLawSpec("table", (("strain", "stress"),), table=("strain", "stress"),
+                        doc="engineering stress-strain table"),
+        MaterialLawSpec("specimen", (("force", "displacement", "specimen_length",
+                                      "specimen_diameter"),),
+                        table=("displacement", "force"),
+                        doc="force-displacement of a specimen, converted to stress-strain"),
+        MaterialLawSpec("mooney-rivlin", (("c10", "c01"),),
+                        doc="Mooney-Rivlin C10, C01 (uniaxial, incompressible)"),
+        MaterialLawSpec("paper-spring", (("stiffness",), ("force", "displacement")),
+                        table=("displacement", "force"), per_spring=True,
+                        doc="the paper's stiffness of one spring (does not converge in N)"),
+    )
+}
+
+
+@dataclass(frozen=True)
+class ContactModelSpec:
+    """What a contact model (``contact.model``) reads.
+
+    Attributes
+    ----------
+    name : str
+        The model name in the case file.
+    required : tuple of str
+        Fields that must be given.
+    uses : frozenset of str
+        Optional fields it reads besides the common ones.
+    holds : bool
+        True when the contact holds faces fixed (no sliding).
+    doc : str
+    """
+
+    name: str
+    required: tuple[str, ...] = ()
+    uses: frozenset[str] = frozenset()
+    holds: bool = False
+    doc: str = ""
+
+
+CONTACT_MODELS: dict[str, ContactModelSpec] = {
+    spec.name: spec for spec in (
+        ContactModelSpec("press-fit", uses=frozenset({
+            "interference", "interference_convention", "friction_static", "friction_kinetic",
+            "slip_weakening_distance", "artery_outer_diameter", "artery_youngs_modulus",
+            "artery_poisson_ratio", "clot_youngs_modulus"}),
+            doc="Lame pressure of the interference fit times friction"),
+        ContactModelSpec("resistive-force", required=("resistive_force",), uses=frozenset({
+            "resistive_force", "friction_static", "friction_kinetic",
+            "slip_weakening_distance"}), doc="a given static resistive force"),
+        ContactModelSpec("bonded", holds=True,
+                         doc="the distal contact length held fixed"),
+    )
+}
+
+
+def material_law_spec(name: str) -> MaterialLawSpec:
+    """The registered material law ``name`` (validated by the field's choices)."""
+    return MATERIAL_LAWS[name]
+
+
+def contact_model_spec(name: str) -> ContactModelSpec:
+    """The registered contact model ``name`` (validated by the field's choices)."""
+    return CONTACT_MODELS[name]
