@@ -6,7 +6,8 @@ from thrombosim.model.contact import press_fit_pressure, resistive_force
 
 
 def test_lame_press_fit_against_hand_computation():
-    # the paper's Table 2 (corrected): delta 0.04 mm (diametral), E_i 0.06 MPa, E_o 0.11 MPa, d 3, d_o 5 mm
+    # the paper's Table 2, corrected: delta 0.04 mm (diametral), E_i 0.06 MPa,
+    # E_o 0.11 MPa, d 3, d_o 5 mm
     d, do, delta = 3e-3, 5e-3, 0.04e-3
     outer = (d / 0.11e6) * ((do**2 + d**2) / (do**2 - d**2) + 0.45)  # 2.125 + 0.45
     inner = (d / 0.06e6) * (1 - 0.49)

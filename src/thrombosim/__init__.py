@@ -32,7 +32,11 @@ _LAZY = {
     "ExternalToolError": "thrombosim.errors",
 }
 
-__all__ = sorted(_LAZY)
+__all__ = [
+    "Case", "CostError", "ExternalToolError", "ParameterError", "SimulationResult",
+    "SolverError", "StabilityError", "ThrombosimError", "load_case", "preset_names",
+    "simulate", "with_overrides",
+]
 
 if TYPE_CHECKING:  # pragma: no cover
     from thrombosim.case.casefile import Case, load_case, preset_names, with_overrides
