@@ -61,13 +61,15 @@ MATERIAL_MODELS = ("linear", "table", "specimen", "mooney-rivlin", "paper-spring
 class ClotParameters:
     """Geometry, mass and damping of the clot (``[clot]``)."""
 
-    length: float = quantity("mm", "10 mm", "clot length L", gt=0, le=500)
-    diameter: float = quantity("mm", "3 mm", "clot diameter d (artery lumen)", gt=0, le=30)
+    # sizes are bounded below by 10 um, far below any clot a catheter aspirates and far
+    # above floating-point underflow (the section pi d^2 / 4 of a 1e-200 mm clot is 0)
+    length: float = quantity("mm", "10 mm", "clot length L", ge=0.01, le=500)
+    diameter: float = quantity("mm", "3 mm", "clot diameter d (artery lumen)", ge=0.01, le=30)
     slices: int = integer(6, "number of slices N of the chain", ge=1, le=5000)
     density: float = quantity("kg/m^3", "1050 kg/m^3", "clot density; slice mass = rho A0 L/N",
                               gt=100, le=5000)
     mass: float | None = quantity("g", None, "total clot mass M; overrides density (paper: 1 g)",
-                                  gt=0, le=1000)
+                                  ge=1e-9, le=1000)
     poisson_ratio: float = number(0.49, "Poisson ratio of the clot", ge=0, lt=0.5)
     initial_velocity: float = quantity("m/s", "0 m/s", "initial axial velocity of every slice",
                                        ge=-10, le=10)
@@ -107,8 +109,10 @@ class MaterialParameters:
     stress: tuple | None = array("kPa", "engineering stresses of the table")
     force: tuple | None = array("N", "measured forces (specimen or paper-spring)")
     displacement: tuple | None = array("mm", "measured displacements (specimen, paper-spring)")
-    specimen_length: float | None = quantity("mm", None, "specimen gauge length", gt=0)
-    specimen_diameter: float | None = quantity("mm", None, "specimen diameter", gt=0)
+    specimen_length: float | None = quantity("mm", None, "specimen gauge length", ge=0.01,
+                                             le=1000)
+    specimen_diameter: float | None = quantity("mm", None, "specimen diameter", ge=0.01,
+                                               le=1000)
     stiffness: float | None = quantity("N/mm", None, "paper-spring stiffness K of one spring",
                                        gt=0, le=1e4)
     start: float = quantity("mm", "0 mm", "where this material starts, from the proximal face",
@@ -165,7 +169,7 @@ class SuctionParameters:
     loaded_area: str = choice("clot-face", ("clot-face", "catheter-lumen"),
                               "area the suction acts on")
     catheter_inner_diameter: float | None = quantity("in", None, "catheter lumen diameter "
-                                                     "(loaded_area catheter-lumen)", gt=0, le=1)
+                                                     "(loaded_area catheter-lumen)", ge=0.001, le=1)
     torsion_ratio: float = number(0.0, "traction-torsion ratio T / (F r), r = clot radius",
                                   ge=0, le=100)
     helix: str | None = text(None, "helical tip preset (straight, helix-1 .. helix-5): sets "
