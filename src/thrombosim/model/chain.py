@@ -255,10 +255,11 @@ def chain_eigenvalues(k: np.ndarray, mass: np.ndarray, keep: np.ndarray,
         raise ValueError("held faces must be contiguous")
     kk = np.concatenate(([0.0], np.asarray(k, dtype=float), [0.0]))
     lo, hi = idx[0], idx[-1]
-    diag = (kk[lo:hi + 1] + kk[lo + 1:hi + 2]) / mass[lo:hi + 1]
-    if idx.size == 1:
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        diag = (kk[lo:hi + 1] + kk[lo + 1:hi + 2]) / mass[lo:hi + 1]
+        off = -kk[lo + 1:hi + 1] / np.sqrt(mass[lo:hi] * mass[lo + 1:hi + 1])
+    if idx.size == 1 and np.all(np.isfinite(diag)):
         return diag.copy()
-    off = -kk[lo + 1:hi + 1] / np.sqrt(mass[lo:hi] * mass[lo + 1:hi + 1])
     if not (np.all(np.isfinite(diag)) and np.all(np.isfinite(off))):
         raise ParameterError("clot", "(slice stiffness / mass)", "slices whose stiffness-to-mass "
                              "ratio is a finite number", hint="an extreme clot.diameter, "
