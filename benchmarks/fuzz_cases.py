@@ -125,7 +125,7 @@ def _field_value(rng: random.Random, spec: Any) -> Any:
 
 
 # the cost bounds themselves stay at their defaults: they are what the fuzz checks
-KEEP_DEFAULT = ("max_steps", "max_memory")
+KEEP_DEFAULT = ("max_steps", "max_memory", "time_limit")
 
 
 def _section(rng: random.Random, cls: type, p_set: float, skip: tuple[str, ...] = ()
@@ -411,6 +411,11 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
             else:
                 case = thrombosim.load_case(str(Path(tmp) / job["case"]),
                                             job["overrides"] or None)
+            if "time_limit_s" in job and hasattr(case.solver, "time_limit"):
+                import dataclasses
+
+                case = dataclasses.replace(case, solver=dataclasses.replace(
+                    case.solver, time_limit=job["time_limit_s"]))
             result = thrombosim.simulate(case)
             outcome = "ok" if _finite(result) else "nonfinite"
             return {"outcome": outcome, "error": "", "message": ""}
@@ -492,7 +497,11 @@ def run_fuzz(n: int, seed: int, timeout: float, jobs: int, memory_gb: float,
     while pending or len(idle) < len(workers):
         while idle and pending:
             w = idle.pop()
-            w.submit(make_job(seed, pending.popleft(), mod, circuit))
+            job = make_job(seed, pending.popleft(), mod, circuit)
+            # the estimated-time bound of the case is set below the harness's own bound, so
+            # that a case the tool would run past it must be refused up front (not hang)
+            job["time_limit_s"] = 0.5 * timeout
+            w.submit(job)
         events = sel.select(timeout=0.5)
         for key, _ in events:
             w = key.data

@@ -12,7 +12,6 @@ Doctests of the documentation pages::
 from __future__ import annotations
 
 import os
-import re
 import sys
 from pathlib import Path
 
@@ -61,37 +60,3 @@ doctest_global_setup = "import os\nos.environ.setdefault('MPLBACKEND', 'Agg')\n"
 html_theme = "furo"
 html_title = f"thrombosim {release}"
 html_static_path: list[str] = []
-
-# Narrow suppressions (each one a known docstring problem in the package, listed here so the
-# rest of the build stays strict).
-# - ``ref.citation``: the device presets cite their sources in data entries, not in the
-#   docstring text, so numpydoc's renamed citations look unreferenced.
-suppress_warnings = ["ref.citation"]
-
-# Plain-text formulas in docstrings that reST would misread; escaped before parsing:
-# ``|a - b|`` (a substitution reference to reST) and ``*KEYWORD`` (CalculiX keywords, an
-# unterminated emphasis to reST). A docstring fixed in the package is left untouched.
-_ABS = re.compile(r"(?<![\\`|\w])\|(?=[^\s|])([^|`\n]*?[^\s|\\])\|(?![\w|`])")
-_KEYWORD = re.compile(r"(?<=[\s(])\*(?=[A-Z]{3,})")
-_TABLE_FIXES = {  # (module, text in a simple table wider than its column) -> replacement
-    ("thrombosim.suction.elements", "wall + fluid compliance  dV"):
-        "wall+fluid compliance    dV",
-}
-
-
-def _escape_docstring(app, what, name, obj, options, lines):  # noqa: ANN001, ARG001
-    if not name.startswith("thrombosim"):
-        return
-    for j, line in enumerate(lines):
-        if line.lstrip().startswith("|"):
-            continue  # a line block or a grid table
-        line = _ABS.sub(r"\|\1\|", line)
-        line = _KEYWORD.sub(r"\\*", line)
-        for (module, old), new in _TABLE_FIXES.items():
-            if name == module and old in line:
-                line = line.replace(old, new)
-        lines[j] = line
-
-
-def setup(app):  # noqa: ANN001, ANN201
-    app.connect("autodoc-process-docstring", _escape_docstring, priority=100)

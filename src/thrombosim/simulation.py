@@ -131,7 +131,9 @@ def simulate(case: Case, progress: ProgressCallback | None = None) -> Simulation
     fields = slice_fields(model, case, output)
     frag = assess_fragmentation(output.time, fields["von_mises_stress"], fields["strain"],
                                 case.failure.stress_limit, case.failure.strain_limit)
-    warnings = [PAPER_SPRING_WARNING] if any(law.per_spring for law in model.laws) else []
+    warnings = list(case.warnings)
+    if any(law.per_spring for law in model.laws):
+        warnings.append(PAPER_SPRING_WARNING)
     warnings += output.warnings
     warnings += _physics_warnings(case, model, output, fields)
     for w in warnings:

@@ -218,6 +218,8 @@ def cases(draw) -> dict:
     solver_fields = {f.name for f in dataclasses.fields(SECTIONS["solver"])}
     if "max_steps" in solver_fields:  # the cost bound keeps every generated case cheap
         data["solver"]["max_steps"] = 2_000_000
+    if "time_limit" in solver_fields:
+        data["solver"]["time_limit"] = "5 s"
     return data
 
 

@@ -40,6 +40,7 @@ from thrombosim.case.fields import (
     spec_of,
     text,
 )
+from thrombosim.case.laws import CONTACT_MODELS, MATERIAL_LAWS
 from thrombosim.case.units import format_quantity, parse_quantity
 from thrombosim.errors import ParameterError
 
@@ -54,7 +55,8 @@ CASE_SUFFIXES = (".toml",)
 MAX_TABLE_BYTES = 20 * 2**20  # [B] a suction table larger than this is refused
 MAX_TABLE_ROWS = 200_000  # rows of a suction table (a 1 ms table of 200 s)
 
-MATERIAL_MODELS = ("linear", "table", "specimen", "mooney-rivlin", "paper-spring")
+MATERIAL_MODELS = tuple(MATERIAL_LAWS)
+CONTACT_MODEL_NAMES = tuple(CONTACT_MODELS)
 
 
 @dataclass(frozen=True)
@@ -124,7 +126,7 @@ class MaterialParameters:
 class ContactParameters:
     """Press fit of the distal clot in the artery and friction (``[contact]``)."""
 
-    model: str = choice("press-fit", ("press-fit", "resistive-force", "bonded"),
+    model: str = choice("press-fit", CONTACT_MODEL_NAMES,
                         "press-fit: Lame pressure x friction; resistive-force: given force; "
                         "bonded: distal contact length held fixed")
     length: float = quantity("mm", "6 mm", "distal contact length L_c (bonded: 0 = clamp "
@@ -209,6 +211,9 @@ class SolverParameters:
                              le=1_000_000_000_000)
     output_every: int = integer(1, "keep every n-th output instant (memory of long runs)",
                                 ge=1, le=1_000_000)
+    time_limit: float = quantity("s", "600 s", "longest computing time a run may be estimated "
+                                 "to take; a costlier case is refused before it runs", gt=0,
+                                 le=1e6)
 
 
 @dataclass(frozen=True)
@@ -367,46 +372,56 @@ def _build_materials(raw: Any) -> tuple[MaterialParameters, ...]:
     raise ParameterError("clot.material", raw, "a table or a non-empty list of tables")
 
 
-_REQUIRED = {
-    "linear": ("youngs_modulus",),
-    "table": ("strain", "stress"),
-    "specimen": ("force", "displacement", "specimen_length", "specimen_diameter"),
-    "mooney-rivlin": ("c10", "c01"),
-}
+def _check_mooney_rivlin(m: MaterialParameters, path: str) -> None:
+    if m.c10 + m.c01 <= 0:
+        raise ParameterError(f"{path}.c10", m.c10, "C10 + C01 > 0")
+
+
+# law-specific constraints beyond the required fields, by registered law name
+_LAW_CHECKS = {"mooney-rivlin": _check_mooney_rivlin}
 
 
 def _validate_material(m: MaterialParameters, path: str) -> None:
-    required = _REQUIRED.get(m.model, ())
-    if m.model == "paper-spring" and m.stiffness is None and m.force is None:
-        required = ("stiffness",)
-    for key in required:
+    """Required fields (one complete group of the law's alternatives) and its table."""
+    spec = MATERIAL_LAWS[m.model]
+    groups = spec.required
+    given = [sum(getattr(m, f) is not None for f in g) for g in groups]
+    best = max(range(len(groups)), key=lambda j: (given[j], -j))
+    for key in groups[best]:
         if getattr(m, key) is None:
             raise ParameterError(f"{path}.{key}", None, f"a value (required by model "
                                  f"'{m.model}')")
-    if m.model == "mooney-rivlin" and m.c10 + m.c01 <= 0:
-        raise ParameterError(f"{path}.c10", m.c10, "C10 + C01 > 0")
-    pairs = {"table": ("strain", "stress"), "specimen": ("displacement", "force"),
-             "paper-spring": ("displacement", "force")}
-    if m.model in pairs:
-        xk, yk = pairs[m.model]
-        x, y = getattr(m, xk), getattr(m, yk)
-        if x is None and y is None:
-            return
-        if x is None or y is None or len(x) != len(y):
-            raise ParameterError(f"{path}.{yk}", y, f"as many values as {path}.{xk} "
-                                 f"({0 if x is None else len(x)})")
-        if len(x) < 2:
-            raise ParameterError(f"{path}.{xk}", x, "at least 2 points")
-        if any(b <= a for a, b in zip(x, x[1:], strict=False)):
-            raise ParameterError(f"{path}.{xk}", x, "strictly increasing values")
-        zero = [j for j, v in enumerate(x) if v == 0.0]
-        if zero and abs(y[zero[0]]) > 0:
-            raise ParameterError(f"{path}.{yk}", y, f"0 where {xk} is 0 (an unloaded clot "
-                                 "carries no force)")
-        if min(x) > 0 or max(x) <= 0:
-            if min(x) > 0:
-                return  # origin added by the material law
-            raise ParameterError(f"{path}.{xk}", x, "at least one positive (tensile) value")
+    for j, g in enumerate(groups):
+        if j != best and given[j]:
+            key = next(f for f in g if getattr(m, f) is not None)
+            if key not in groups[best]:
+                _refuse_unused(f"{path}.{key}", _user_value(m, key),
+                               f"'{m.model}' takes {' and '.join(groups[best])} or "
+                               f"{' and '.join(g)}, not both")
+    check = _LAW_CHECKS.get(m.model)
+    if check is not None:
+        check(m, path)
+    if spec.table is not None:
+        _validate_table(m, path, *spec.table)
+
+
+def _validate_table(m: MaterialParameters, path: str, xk: str, yk: str) -> None:
+    x, y = getattr(m, xk), getattr(m, yk)
+    if x is None and y is None:
+        return
+    if x is None or y is None or len(x) != len(y):
+        raise ParameterError(f"{path}.{yk}", y, f"as many values as {path}.{xk} "
+                             f"({0 if x is None else len(x)})")
+    if len(x) < 2:
+        raise ParameterError(f"{path}.{xk}", x, "at least 2 points")
+    if any(b <= a for a, b in zip(x, x[1:], strict=False)):
+        raise ParameterError(f"{path}.{xk}", x, "strictly increasing values")
+    zero = [j for j, v in enumerate(x) if v == 0.0]
+    if zero and abs(y[zero[0]]) > 0:
+        raise ParameterError(f"{path}.{yk}", y, f"0 where {xk} is 0 (an unloaded clot "
+                             "carries no force)")
+    if max(x) <= 0:
+        raise ParameterError(f"{path}.{xk}", x, "at least one positive (tensile) value")
 
 
 def validate_case(case: Case) -> Case:
@@ -427,13 +442,16 @@ def validate_case(case: Case) -> Case:
     if contact.length > clot.length:
         raise ParameterError("contact.length", format_quantity(contact.length, "mm"),
                              f"<= clot.length = {format_quantity(clot.length, 'mm')}")
-    if contact.model != "bonded" and contact.length <= 0:
+    contact_spec = CONTACT_MODELS[contact.model]
+    if not contact_spec.holds and contact.length <= 0:
         raise ParameterError("contact.length", format_quantity(contact.length, "mm"),
                              "> 0 mm for friction contact (0 only with model 'bonded')")
-    if contact.model == "resistive-force" and contact.resistive_force is None:
-        raise ParameterError("contact.resistive_force", None,
-                             "a force, e.g. '0.01 N' (required by model 'resistive-force')")
-    if contact.model == "press-fit" and contact.artery_outer_diameter <= clot.diameter:
+    for key in contact_spec.required:
+        if getattr(contact, key) is None:
+            raise ParameterError(f"contact.{key}", None, f"a value (required by model "
+                                 f"'{contact.model}')")
+    if ("artery_outer_diameter" in contact_spec.uses
+            and contact.artery_outer_diameter <= clot.diameter):
         raise ParameterError("contact.artery_outer_diameter",
                              format_quantity(contact.artery_outer_diameter, "mm"),
                              f"> clot.diameter = {format_quantity(clot.diameter, 'mm')}")
@@ -493,13 +511,6 @@ def validate_case(case: Case) -> Case:
 # (not ignored): it can only be there because someone wrote it, and a stiffness or a
 # modulus that silently has no effect makes the result answer a different clot than the
 # user described. ``--set KEY=`` (empty value) removes a field from a case.
-MATERIAL_FIELDS: dict[str, tuple[str, ...]] = {
-    "linear": ("youngs_modulus",),
-    "table": ("strain", "stress"),
-    "specimen": ("force", "displacement", "specimen_length", "specimen_diameter"),
-    "mooney-rivlin": ("c10", "c01"),
-    "paper-spring": ("stiffness", "force", "displacement"),
-}
 _REMOVE_HINT = "remove it from the case, or on the command line: --set {key}="
 
 
@@ -546,29 +557,19 @@ def _refuse_unused(path: str, value: Any, why: str) -> None:
 
 
 def _check_unused_optional_fields(case: Case) -> None:
+    all_material = sorted({f for spec in MATERIAL_LAWS.values() for f in spec.fields})
     for path, m in _material_paths(case):
-        used = MATERIAL_FIELDS.get(m.model, ())
-        for name in sorted({n for names in MATERIAL_FIELDS.values() for n in names}):
+        used = MATERIAL_LAWS[m.model].fields
+        for name in all_material:
             if name not in used and getattr(m, name) is not None:
                 _refuse_unused(f"{path}.{name}", _user_value(m, name),
                                f"the material model '{m.model}' does not use it")
-        if m.model == "paper-spring" and m.stiffness is not None and (
-                m.force is not None or m.displacement is not None):
-            _refuse_unused(f"{path}.stiffness", format_quantity(m.stiffness, "N/mm"),
-                           "paper-spring takes a stiffness or force/displacement pairs, "
-                           "not both")
     contact, suction = case.contact, case.suction
-    if contact.model != "resistive-force" and contact.resistive_force is not None:
-        _refuse_unused("contact.resistive_force", format_quantity(contact.resistive_force, "N"),
-                       f"the contact model '{contact.model}' does not use it; the press fit "
-                       "gives the resistance")
-    if contact.model != "press-fit" and contact.clot_youngs_modulus is not None:
-        _refuse_unused("contact.clot_youngs_modulus",
-                       format_quantity(contact.clot_youngs_modulus, "MPa"),
-                       "only the press-fit (Lame) contact uses it")
-    if contact.model == "bonded" and contact.friction_kinetic is not None:
-        _refuse_unused("contact.friction_kinetic", contact.friction_kinetic,
-                       "a bonded contact has no friction")
+    uses = CONTACT_MODELS[contact.model].uses
+    for f in dataclasses.fields(contact):  # optional fields (default None) of other models
+        if f.default is None and f.name not in uses and getattr(contact, f.name) is not None:
+            _refuse_unused(f"contact.{f.name}", _user_value(contact, f.name),
+                           f"the contact model '{contact.model}' does not use it")
     if suction.profile != "table" and suction.table is not None:
         _refuse_unused("suction.table", suction.table,
                        f"only the profile 'table' reads it, not '{suction.profile}'")
@@ -667,16 +668,12 @@ def unused_field_warnings(case: Case) -> list[str]:
                          "velocity"))
     if solver.method != "newmark" and _differs(solver, "alpha"):
         rows.append(("solver.alpha", f"only newmark uses it, not {solver.method}"))
-    if contact.model != "press-fit":
-        for name in ("interference", "interference_convention", "artery_outer_diameter",
-                     "artery_youngs_modulus", "artery_poisson_ratio"):
-            if _differs(contact, name):
-                rows.append((f"contact.{name}", f"only the press fit uses it, not "
-                             f"{contact.model}"))
-    if contact.model == "bonded":
-        for name in ("friction_static", "slip_weakening_distance"):
-            if _differs(contact, name):
-                rows.append((f"contact.{name}", "a bonded contact has no friction"))
+    uses = CONTACT_MODELS[contact.model].uses
+    for f in dataclasses.fields(contact):  # fields with a default that this model ignores
+        if (f.default is not None and f.name not in uses and f.name not in ("model", "length")
+                and _differs(contact, f.name)):
+            rows.append((f"contact.{f.name}", f"the contact model '{contact.model}' does not "
+                         "use it"))
     if suction.profile != "ramp" and _differs(suction, "rise_time"):
         rows.append(("suction.rise_time", f"only the ramp uses it, not {suction.profile}"))
     if suction.profile in ("table", "circuit") and _differs(suction, "pressure"):

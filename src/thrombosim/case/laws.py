@@ -28,6 +28,9 @@ class MaterialLawSpec:
         ``(x field, y field)`` of a tabulated law.
     per_spring : bool
         True when the law gives the force of one spring (does not converge with N).
+    fem_hyperelastic : tuple of str or None
+        The fields ``(C10, C01)`` the FEM deck writes directly as a Mooney-Rivlin law;
+        ``None``: the deck takes the law's small-strain modulus.
     doc : str
         One line for the reference.
     """
@@ -36,6 +39,7 @@ class MaterialLawSpec:
     required: tuple[tuple[str, ...], ...]
     table: tuple[str, str] | None = None
     per_spring: bool = False
+    fem_hyperelastic: tuple[str, str] | None = None
     doc: str = ""
 
     @property
@@ -59,7 +63,7 @@ MATERIAL_LAWS: dict[str, MaterialLawSpec] = {
                                       "specimen_diameter"),),
                         table=("displacement", "force"),
                         doc="force-displacement of a specimen, converted to stress-strain"),
-        MaterialLawSpec("mooney-rivlin", (("c10", "c01"),),
+        MaterialLawSpec("mooney-rivlin", (("c10", "c01"),), fem_hyperelastic=("c10", "c01"),
                         doc="Mooney-Rivlin C10, C01 (uniaxial, incompressible)"),
         MaterialLawSpec("paper-spring", (("stiffness",), ("force", "displacement")),
                         table=("displacement", "force"), per_spring=True,

@@ -35,7 +35,7 @@ class TorqueFit:
     a, b, c, d : float
         As in :class:`~thrombosim.helix.SwirlCorrelation`.
     rms_misfit, max_misfit : float
-        RMS and maximum of |J_fit / J - 1| over the rows used [-].
+        RMS and maximum of abs(J_fit / J - 1) over the rows used [-].
     n_points : int
         Rows used.
     """

@@ -2,7 +2,7 @@
 
 The rib is invariant under a screw motion advancing ``pitch`` per turn, so the fluid domain
 is a cross-section extruded with a twist of 2 pi / pitch [rad/m]: in the plane z = const the
-rib of axial width w occupies, per start, the sector r in [R - h, R], |theta - theta_k| <=
+rib of axial width w occupies, per start, the sector r in [R - h, R], abs(theta - theta_k) <=
 pi w / P. The cross-section is made of
 
 - an outer annulus [R - h, R], cut at the rib edges into transfinite sectors (rib sectors

@@ -50,7 +50,7 @@ log = logging.getLogger(__name__)
 #: cells and takes ~4 min on 2 cores; the run time grows faster than the cell count).
 MAX_CELLS = 2_000_000
 
-#: Tolerance of the moment balance |J_out + M_wall| / |J_rib_end|. Measured on the
+#: Tolerance of the moment balance abs(J_out + M_wall) / abs(J_rib_end). Measured on the
 #: reference helix (h = 0.3 mm, P = 5 mm, 2 mL/s): 17 %, 10 %, 7 % on the coarse, medium
 #: and fine levels (the wall moment is a small difference of the rib's pressure moment
 #: and the tube's friction moment, hence the slow convergence); a run far off the laminar

@@ -48,9 +48,12 @@ def fem_material(material_parameters) -> tuple[float, float] | None:
         ``None`` for a law that enters through its small-strain modulus E0 (see
         :func:`clot_material`).
     """
-    if material_parameters.model == "mooney-rivlin":
-        return material_parameters.c10, material_parameters.c01
-    return None
+    from thrombosim.case.laws import MATERIAL_LAWS
+
+    fields = MATERIAL_LAWS[material_parameters.model].fem_hyperelastic
+    if fields is None:
+        return None
+    return getattr(material_parameters, fields[0]), getattr(material_parameters, fields[1])
 
 
 def clot_material(case, index: int, setup: FemSetup) -> HyperelasticMaterial | ElasticMaterial:

@@ -116,7 +116,7 @@ def zone_of_elements(mesh: TetMesh, model: FemModel) -> np.ndarray:
 def two_step(model: FemModel) -> bool:
     """True for the displacement-controlled contact stages: a fit step, then the pull.
 
-    CalculiX resolves an initial overclosure (*CLEARANCE) gradually over the first step,
+    CalculiX resolves an initial overclosure (``*CLEARANCE``) gradually over the first step,
     so the fit needs a step of its own, with the clot held at its proximal face, before
     the pull starts.
     """

@@ -136,7 +136,7 @@ def von_mises(sigma_1: np.ndarray, sigma_2: np.ndarray) -> np.ndarray:
 def tresca_shear(sigma_1: np.ndarray, sigma_2: np.ndarray) -> np.ndarray:
     """Maximum shear stress of plane stress (third principal stress 0) [Pa].
 
-    max(|s1 - s2|, |s1|, |s2|) / 2; equals Mohr's tau_max when s2 <= 0 <= s1.
+    max(abs(s1 - s2), abs(s1), abs(s2)) / 2; equals Mohr's tau_max when s2 <= 0 <= s1.
     """
     shape, (s1, s2) = _flat(sigma_1, sigma_2)
     return _map_principal(s1, s2, 1).reshape(shape)

@@ -49,9 +49,9 @@ def derived_quantities(case: Case) -> list[tuple[str, float, str]]:
         ("peak suction force", peak_f, "N"),
         ("peak torque", model.torsion_ratio * peak_f * model.radius, "N*mm"),
     ]
-    if case.contact.model == "press-fit":
+    if model.contact_pressure > 0:
         rows.append(("press-fit pressure (Lame)", model.contact_pressure, "kPa"))
-    if case.contact.model != "bonded":
+    if model.can_slide:
         rows.append(("resistive force, static", float(np.sum(model.capacity(rest))), "N"))
         rows.append(("resistive force, kinetic",
                      float(np.sum(model.capacity(rest, static=False))), "N"))

@@ -45,6 +45,10 @@ LEFT_DOMAIN = 5
 
 #: arrays stored per face and output row by every solver
 STATE_ARRAYS = ("u", "v", "psi", "vpsi", "fx", "fp")
+#: face updates per second of the explicit kernel, measured at 3e7-8e7 for 50-500 slices
+#: on one core of a 2-core machine under load; the estimate uses a conservative value
+FACE_STEPS_PER_SECOND = 2e7
+_SECONDS_PER_STEP = 2e-8
 #: bytes of the stored states and of the post-processed fields per face and row
 _BYTES_PER_FACE_ROW = 8 * (len(STATE_ARRAYS) + 22)
 
@@ -108,6 +112,8 @@ class SolverOptions:
         Keep every n-th output instant.
     max_memory : float
         Largest memory the stored results may take [bytes].
+    time_limit : float
+        Longest estimated computing time [s].
     """
 
     output_step: float
@@ -118,6 +124,7 @@ class SolverOptions:
     max_steps: int = 50_000_000
     output_every: int = 1
     max_memory: float = 8e9
+    time_limit: float = 600.0
 
     @classmethod
     def from_case(cls, case: Any) -> SolverOptions:
@@ -126,7 +133,8 @@ class SolverOptions:
         return cls(output_step=s.time_step, duration=s.duration, substep=s.substep,
                    alpha=s.alpha, stop_on_extraction=s.stop_on_extraction,
                    max_steps=getattr(s, "max_steps", 50_000_000),
-                   output_every=getattr(s, "output_every", 1), max_memory=memory_limit())
+                   output_every=getattr(s, "output_every", 1), max_memory=memory_limit(),
+                   time_limit=getattr(s, "time_limit", 600.0))
 
 
 def memory_limit() -> float:
@@ -399,13 +407,13 @@ def estimate_cost(model: ChainModel, options: SolverOptions, substeps: int,
     -------
     dict
         ``steps`` (integration steps), ``memory_bytes`` (stored states and post-processed
-        fields of the kept rows) and ``seconds`` (at ~5e7 face-steps per second, a
-        conservative rate of the compiled kernels on one core).
+        fields of the kept rows) and ``seconds`` (at :data:`FACE_STEPS_PER_SECOND`, a
+        conservative rate of the compiled kernels on one core, plus a cost per step).
     """
     steps = (n_rows - 1) * substeps
     kept = (n_rows - 1) // max(options.output_every, 1) + 2
     memory = kept * model.n_faces * _BYTES_PER_FACE_ROW
-    seconds = steps * model.n_faces / 5e7
+    seconds = steps * (model.n_faces / FACE_STEPS_PER_SECOND + _SECONDS_PER_STEP)
     return {"steps": float(steps), "memory_bytes": float(memory), "seconds": seconds}
 
 
@@ -420,6 +428,10 @@ def check_cost(model: ChainModel, options: SolverOptions, substeps: int, n_rows:
                         f">= the {cost['steps']:.3g} integration steps this run needs "
                         f"(about {cost['seconds']:.3g} s of computing)",
                         hint=f"{substeps} sub-steps per output step; {fixes}")
+    if cost["seconds"] > options.time_limit:
+        raise CostError("solver.time_limit", f"{options.time_limit:g} s",
+                        f">= the estimated {cost['seconds']:.3g} s of computing this run needs "
+                        f"({cost['steps']:.3g} steps of {model.n_faces} faces)", hint=fixes)
     if cost["memory_bytes"] > options.max_memory:
         raise CostError("solver.output_every", options.output_every,
                         f"a value that keeps the results under {options.max_memory / 1e9:.3g} "

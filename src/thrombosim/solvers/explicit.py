@@ -106,8 +106,9 @@ ChainArrays = namedtuple("ChainArrays", "mass mass_psi inv_m inv_mp length area 
                          "law_index table_x table_y table_n k_psi c_ax c_psi")
 WallArrays = namedtuple("WallArrays", "lo hi q_s q_k d_c lc fixed")
 LoadArrays = namedtuple("LoadArrays", "p_t p_v area ratio")
-StepMatrices = namedtuple("StepMatrices", "phi g0 g1 cz d")
-CircuitState = namedtuple("CircuitState", "on t_contact open cork z ps_t ps_v area vclot")
+StepMatrices = namedtuple("StepMatrices", "phi g0 g1 h cz d e")
+CircuitState = namedtuple("CircuitState", "on corked mats t_change nodes cavities s_cav z ps_t "
+                          "ps_v area vclot")
 FaceState = namedtuple("FaceState", "u v psi vpsi stuck fx fp slip")
 OutputBuffers = namedtuple("OutputBuffers", "u v psi vpsi fx fp circ")
 
@@ -115,19 +116,73 @@ OutputBuffers = namedtuple("OutputBuffers", "u v psi vpsi fx fp circ")
 @numba.njit(cache=True, error_model="numpy")
 def _circuit_free(mats, z, zf, p_now, q_now, p_next):  # pragma: no cover - compiled
     """Circuit state at the end of the step without the clot's flow, and the face suction
-    that goes with it: returns (s_free, gain) with s_face = s_free + gain q_next."""
+    that goes with it: returns (s_free, gain) with s_face = s_free + gain q_next (before the
+    cavitation limit)."""
     nz = z.size
     for a in range(nz):
-        acc = mats.g0[a, 0] * p_now + mats.g0[a, 1] * q_now + mats.g1[a, 0] * p_next
+        acc = (mats.g0[a, 0] * p_now + mats.g0[a, 1] * q_now + mats.g1[a, 0] * p_next
+               + mats.h[a])
         for b in range(nz):
             acc += mats.phi[a, b] * z[b]
         zf[a] = acc
-    s_free = mats.d[0, 0] * p_next
+    s_free = mats.d[0, 0] * p_next + mats.e[0]
     gain = mats.d[0, 1]
     for a in range(nz):
         s_free += mats.cz[0, a] * zf[a]
         gain += mats.cz[0, a] * mats.g1[a, 1]
     return s_free, gain
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _mode_changed(circ, z, t, dt):  # pragma: no cover - compiled
+    """Whether the circuit leaves its current mode at the start of a step at time t: the
+    tip's next change is reached, or a node's suction crossed the cavitation suction."""
+    if t >= circ.t_change - _TIME_TOL * dt:
+        return True
+    for i in range(circ.nodes.size):
+        if (z[circ.nodes[i]] > circ.s_cav) != circ.cavities[i]:
+            return True
+    return False
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _face_update(k, ax, cf, mk, inv_mk, st, ch, wall, dt, inv_dt, torsion
+                 ):  # pragma: no cover - compiled
+    """Velocities and wall friction of face k over the step for the net forces ax, cf [N]
+    (exact Coulomb stick or slip); mk is the face's axial mass with any implicit load
+    damping [kg]."""
+    u, v, psi, vpsi, stuck, fx, fp, slip = st
+    if wall.fixed[k]:
+        v[k] = 0.0
+        vpsi[k] = 0.0
+        fx[k] = -ax
+        fp[k] = -cf
+        return
+    ov = min(wall.hi[k] + u[k], wall.lc) - max(wall.lo[k] + u[k], 0.0)
+    cap = 0.0
+    if ov > 0.0:
+        cap = _weakened(wall.q_s, wall.q_k, wall.d_c, slip[k], stuck[k]) * ov
+    if cap > 0.0:
+        fxs = -(ch.mass[k] * v[k] * inv_dt + ax)
+        fps = -(ch.mass_psi[k] * vpsi[k] * inv_dt + cf)
+        if math.hypot(fxs, fps) <= cap:
+            fx[k] = fxs
+            fp[k] = fps
+            v[k] = 0.0
+            vpsi[k] = 0.0
+            stuck[k] = True
+            slip[k] = 0.0
+            return
+        fx[k], fp[k] = _slip_friction(fxs, fps, cap, mk, ch.mass_psi[k])
+    else:
+        fx[k] = 0.0
+        fp[k] = 0.0
+    stuck[k] = False
+    v[k] = (ch.mass[k] * v[k] + dt * (ax + fx[k])) * inv_mk
+    if torsion:
+        vpsi[k] += dt * (cf + fp[k]) * ch.inv_mp[k]
+    if cap > 0.0:
+        slip[k] += dt * math.sqrt(v[k] * v[k] + vpsi[k] * vpsi[k])
 
 
 @numba.njit(cache=True, error_model="numpy")

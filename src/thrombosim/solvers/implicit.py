@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections import namedtuple
 
 import numba
 import numpy as np
@@ -53,6 +54,12 @@ from thrombosim.solvers.base import (
     register,
 )
 from thrombosim.solvers.explicit import _weakened
+from thrombosim.solvers.records import (
+    chain_arrays,
+    load_arrays,
+    output_buffers,
+    wall_arrays,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -61,9 +68,17 @@ _CHUNK_ROWS = 2000
 _MAX_NEWTON = 40
 _MAX_HALVINGS = 8
 
-
-
 _JIT = {"cache": True, "error_model": "numpy"}
+
+# Kernel records of the implicit methods (the chain, wall, load and output records are
+# shared with the other methods, see thrombosim.solvers.records).
+#: The state of every face at the end of a step, arrays (N+1, 2) of [axial, circumferential]:
+#: position [m], velocity [m/s], acceleration [m/s^2], internal, external and friction
+#: forces [N], friction anchor [m]; ``stuck`` (N+1,) and the accumulated slip (N+1,) [m].
+StepState = namedtuple("StepState", "x xd xdd fint fext ffr anchor stuck slip")
+#: The integrator: inertia (False: quasi-static), HHT-alpha, gamma, beta, friction penalty
+#: stiffness [N/m], Newton iterations per attempt, largest number of step halvings.
+Scheme = namedtuple("Scheme", "inertia alpha gamma beta k_pen max_newton max_halvings")
 
 
 @numba.njit(**_JIT)
@@ -102,18 +117,30 @@ def _profile(t, p_t, p_v):  # pragma: no cover - compiled
 
 
 @numba.njit(**_JIT)
-def _forces(x, xd, fint, kax, length, area, kind, p0, p1, law_index, tx, ty, tn, k_psi, c_ax,
-            c_psi):  # pragma: no cover - compiled
-    """Internal nodal forces (as K x) and slice tangents for states x (nf, 2)."""
-    n = kind.size
+def _overlap(wall, k, u):  # pragma: no cover - compiled
+    """Length of face k's tributary interval inside the contact length at axial shift u [m]."""
+    return min(wall.hi[k] + u, wall.lc) - max(wall.lo[k] + u, 0.0)
+
+
+@numba.njit(**_JIT)
+def _face_mass(ch, k, c):  # pragma: no cover - compiled
+    """Lumped mass of face k for component c (0 axial, 1 circumferential) [kg]."""
+    return ch.mass[k] if c == 0 else ch.mass_psi[k]
+
+
+@numba.njit(**_JIT)
+def _forces(st, kax, ch):  # pragma: no cover - compiled
+    """Internal nodal forces ``st.fint`` (as K x) and slice tangents ``kax`` of state ``st``."""
+    x, xd, fint = st.x, st.xd, st.fint
+    n = ch.kind.size
     fint[:, :] = 0.0
     for i in range(n):
-        j = law_index[i]
-        f, k = spring_force(x[i, 0] - x[i + 1, 0], length, area, kind[i], p0[i], p1[i], tx,
-                            ty, j, tn[j])
-        f += c_ax[i] * (xd[i, 0] - xd[i + 1, 0])
+        j = ch.law_index[i]
+        f, k = spring_force(x[i, 0] - x[i + 1, 0], ch.length, ch.area, ch.kind[i], ch.p0[i],
+                            ch.p1[i], ch.table_x, ch.table_y, j, ch.table_n[j])
+        f += ch.c_ax[i] * (xd[i, 0] - xd[i + 1, 0])
         kax[i] = k
-        fp = k_psi[i] * (x[i, 1] - x[i + 1, 1]) + c_psi[i] * (xd[i, 1] - xd[i + 1, 1])
+        fp = ch.k_psi[i] * (x[i, 1] - x[i + 1, 1]) + ch.c_psi[i] * (xd[i, 1] - xd[i + 1, 1])
         fint[i, 0] += f
         fint[i + 1, 0] -= f
         fint[i, 1] += fp
@@ -121,8 +148,13 @@ def _forces(x, xd, fint, kax, length, area, kind, p0, p1, law_index, tx, ty, tn,
 
 
 @numba.njit(**_JIT)
-def _friction(x, anchor, cap, k_pen, ffr, ktan, new_anchor, new_stuck):  # pragma: no cover
-    """Penalty Coulomb friction with radial return, per face (see module docstring)."""
+def _friction(anchor, cap, k_pen, ktan, trial):  # pragma: no cover - compiled
+    """Penalty Coulomb friction with radial return, per face (see module docstring).
+
+    Reads the trial positions ``trial.x`` and the anchors of the step start; fills the
+    trial's friction, anchors and stick flags and the friction tangents ``ktan``.
+    """
+    x, ffr, new_anchor, new_stuck = trial.x, trial.ffr, trial.anchor, trial.stuck
     for k in range(x.shape[0]):
         ktan[k, :, :] = 0.0
         if cap[k] <= 0.0:
@@ -158,32 +190,165 @@ def _friction(x, anchor, cap, k_pen, ffr, ktan, new_anchor, new_stuck):  # pragm
 
 
 @numba.njit(**_JIT)
-def _step(x0, xd0, xdd0, fint0, fext0, ffr0, anchor, stuck, t1, h, inertia, alpha, gamma,
-          beta, mass, fixed, length, area, kind, p0, p1, law_index, tx, ty, tn, k_psi, c_ax,
-          c_psi, lo, hi, q_s, q_k, d_c, slip, lc, k_pen, p_t, p_v, load_area, ratio, x, xd,
-          xdd, fint, fext, ffr, new_anchor, new_stuck):  # pragma: no cover - compiled
-    """One implicit step t1 - h -> t1; fills the new state, returns True if Newton converged."""
-    nf = x0.shape[0]
-    n = kind.size
-    load = load_area * _profile(t1, p_t, p_v)
-    fext[:, :] = 0.0
-    fext[0, 0] = load
-    fext[0, 1] = ratio * load
-    cap = np.empty(nf)
-    for k in range(nf):
-        ov = min(hi[k] + x0[k, 0], lc) - max(lo[k] + x0[k, 0], 0.0)
-        cap[k] = _weakened(q_s, q_k, d_c, slip[k], stuck[k]) * ov if ov > 0.0 else 0.0
-    for k in range(nf):
+def _hold_reversing(anchor, cap, k_pen, ktan, trial, prev_dir, forced,
+                    released):  # pragma: no cover - compiled
+    """Hold stuck every face whose slip direction reversed within the Newton iterations.
+
+    A sliding face has no stiffness along its slip, so Newton can jump across the narrow
+    stick zone (width 2 cap / k_pen) and back, flipping the friction at every iteration.
+    A face whose slip direction reverses is held stuck (force = elastic trial, stick
+    stiffness) until Newton has converged; it is then released to slide only if its stick
+    force exceeds the capacity, from where its slip direction is the right one (an
+    active-set strategy; it switches each face at most twice).
+    """
+    x, ffr, new_anchor, new_stuck = trial.x, trial.ffr, trial.anchor, trial.stuck
+    for k in range(x.shape[0]):
+        if cap[k] <= 0.0:
+            continue
+        if not forced[k] and not released[k] and not new_stuck[k]:
+            d0, d1 = ffr[k, 0] / cap[k], ffr[k, 1] / cap[k]
+            if d0 * prev_dir[k, 0] + d1 * prev_dir[k, 1] < 0.0:
+                forced[k] = True
+            prev_dir[k, 0] = d0
+            prev_dir[k, 1] = d1
+        if forced[k]:
+            ffr[k, 0] = -k_pen * (x[k, 0] - anchor[k, 0])
+            ffr[k, 1] = -k_pen * (x[k, 1] - anchor[k, 1])
+            ktan[k, 0, 0] = k_pen
+            ktan[k, 1, 1] = k_pen
+            ktan[k, 0, 1] = 0.0
+            ktan[k, 1, 0] = 0.0
+            new_anchor[k, 0] = anchor[k, 0]
+            new_anchor[k, 1] = anchor[k, 1]
+            new_stuck[k] = True
+
+
+@numba.njit(**_JIT)
+def _release_violated(cap, trial, forced, released):  # pragma: no cover - compiled
+    """Release the held faces whose stick force exceeds the capacity; True if any."""
+    violated = False
+    for k in range(cap.size):
+        if forced[k] and math.hypot(trial.ffr[k, 0], trial.ffr[k, 1]) > cap[k] * (1.0 + 1e-12):
+            forced[k] = False
+            released[k] = True
+            violated = True
+    return violated
+
+
+@numba.njit(**_JIT)
+def _predict(st, trial, fixed, sc, h):  # pragma: no cover - compiled
+    """Starting positions of Newton: the Newmark predictor (the last state if static)."""
+    x0, xd0, xdd0, x = st.x, st.xd, st.xdd, trial.x
+    for k in range(x0.shape[0]):
         for c in range(2):
             if fixed[k]:
                 x[k, c] = 0.0
-            elif inertia:
-                x[k, c] = x0[k, c] + h * xd0[k, c] + h * h * (0.5 - beta) * xdd0[k, c]
+            elif sc.inertia:
+                x[k, c] = x0[k, c] + h * xd0[k, c] + h * h * (0.5 - sc.beta) * xdd0[k, c]
             else:
                 x[k, c] = x0[k, c]
-    scale_ref = max(abs(load) * (1.0 + ratio), 1e-12)
+
+
+@numba.njit(**_JIT)
+def _kinematics(st, trial, sc, h):  # pragma: no cover - compiled
+    """Trial accelerations and velocities from the trial positions (Newmark relations)."""
+    x0, xd0, xdd0 = st.x, st.xd, st.xdd
+    x, xd, xdd = trial.x, trial.xd, trial.xdd
+    beta, gamma = sc.beta, sc.gamma
+    for k in range(x0.shape[0]):
+        for c in range(2):
+            if sc.inertia:
+                xdd[k, c] = (x[k, c] - x0[k, c] - h * xd0[k, c]
+                             - h * h * (0.5 - beta) * xdd0[k, c]) / (beta * h * h)
+                xd[k, c] = xd0[k, c] + h * ((1.0 - gamma) * xdd0[k, c] + gamma * xdd[k, c])
+            else:
+                xdd[k, c] = 0.0
+                xd[k, c] = 0.0
+
+
+@numba.njit(**_JIT)
+def _residual(st, trial, ch, fixed, sc, res):  # pragma: no cover - compiled
+    """HHT-alpha residual of the trial state into ``res``; returns its largest entry [N]."""
+    alpha = sc.alpha
+    norm = 0.0
+    for k in range(st.x.shape[0]):
+        for c in range(2):
+            r1 = trial.fint[k, c] - trial.fext[k, c] - trial.ffr[k, c]
+            if sc.inertia:
+                r0 = st.fint[k, c] - st.fext[k, c] - st.ffr[k, c]
+                r = _face_mass(ch, k, c) * trial.xdd[k, c] + (1.0 + alpha) * r1 - alpha * r0
+            else:
+                r = r1
+            if fixed[k]:
+                r = 0.0
+            res[k, c] = r
+            norm = max(norm, abs(r))
+    return norm
+
+
+@numba.njit(**_JIT)
+def _assemble(ab, rhs, res, kax, ktan, ch, fixed, sc, h):  # pragma: no cover - compiled
+    """Newton system: the band matrix ``ab`` of the tangent and ``rhs = -res``."""
+    nf = res.shape[0]
+    n = ch.kind.size
+    inertia, alpha, gamma, beta = sc.inertia, sc.alpha, sc.gamma, sc.beta
+    s = 1.0 + alpha if inertia else 1.0
+    cs = (1.0 + alpha) * gamma / (beta * h) if inertia else 0.0
+    ab[:, :] = 0.0
     for k in range(nf):
-        scale_ref = max(scale_ref, abs(fint0[k, 0]), abs(fint0[k, 1]))
+        for c in range(2):
+            ab[2, 2 * k + c] = _face_mass(ch, k, c) / (beta * h * h) if inertia else 0.0
+    for i in range(n):
+        ka = s * kax[i] + cs * ch.c_ax[i]
+        kp = s * ch.k_psi[i] + cs * ch.c_psi[i]
+        for c, kk in ((0, ka), (1, kp)):
+            a_, b_ = 2 * i + c, 2 * i + 2 + c
+            ab[2, a_] += kk
+            ab[2, b_] += kk
+            ab[0, b_] -= kk
+            ab[4, a_] -= kk
+    for k in range(nf):
+        ab[2, 2 * k] += s * ktan[k, 0, 0]
+        ab[2, 2 * k + 1] += s * ktan[k, 1, 1]
+        ab[1, 2 * k + 1] = s * ktan[k, 0, 1]
+        ab[3, 2 * k] = s * ktan[k, 1, 0]
+    for k in range(nf):
+        for c in range(2):
+            rhs[2 * k + c] = -res[k, c]
+    for k in range(nf):
+        if fixed[k]:
+            for c in range(2):
+                i = 2 * k + c
+                for off in range(-2, 3):
+                    j = i + off
+                    if off != 0 and 0 <= j < 2 * nf:
+                        ab[2 + i - j, j] = 0.0
+                        ab[2 + j - i, i] = 0.0
+                ab[2, i] = 1.0
+                rhs[i] = 0.0
+
+
+@numba.njit(**_JIT)
+def _step(st, trial, t1, h, ch, wall, load, sc):  # pragma: no cover - compiled
+    """One implicit step t1 - h -> t1 from ``st`` into ``trial``.
+
+    Returns (Newton converged, Newton iterations done).
+    """
+    nf = st.x.shape[0]
+    n = ch.kind.size
+    f_load = load.area * _profile(t1, load.p_t, load.p_v)
+    trial.fext[:, :] = 0.0
+    trial.fext[0, 0] = f_load
+    trial.fext[0, 1] = load.ratio * f_load
+    cap = np.empty(nf)
+    for k in range(nf):
+        ov = _overlap(wall, k, st.x[k, 0])
+        cap[k] = (_weakened(wall.q_s, wall.q_k, wall.d_c, st.slip[k], st.stuck[k]) * ov
+                  if ov > 0.0 else 0.0)
+    _predict(st, trial, wall.fixed, sc, h)
+    scale_ref = max(abs(f_load) * (1.0 + load.ratio), 1e-12)
+    for k in range(nf):
+        scale_ref = max(scale_ref, abs(st.fint[k, 0]), abs(st.fint[k, 1]))
     kax = np.empty(n)
     ktan = np.empty((nf, 2, 2))
     prev_dir = np.zeros((nf, 2))
@@ -192,183 +357,113 @@ def _step(x0, xd0, xdd0, fint0, fext0, ffr0, anchor, stuck, t1, h, inertia, alph
     ab = np.empty((5, 2 * nf))
     rhs = np.empty(2 * nf)
     res = np.empty((nf, 2))
-    for _ in range(_MAX_NEWTON):
-        for k in range(nf):
-            for c in range(2):
-                if inertia:
-                    xdd[k, c] = (x[k, c] - x0[k, c] - h * xd0[k, c]
-                                 - h * h * (0.5 - beta) * xdd0[k, c]) / (beta * h * h)
-                    xd[k, c] = xd0[k, c] + h * ((1.0 - gamma) * xdd0[k, c] + gamma * xdd[k, c])
-                else:
-                    xdd[k, c] = 0.0
-                    xd[k, c] = 0.0
-        _forces(x, xd, fint, kax, length, area, kind, p0, p1, law_index, tx, ty, tn, k_psi,
-                c_ax, c_psi)
-        _friction(x, anchor, cap, k_pen, ffr, ktan, new_anchor, new_stuck)
-        # A sliding face has no stiffness along its slip, so Newton can jump across the
-        # narrow stick zone (width 2 cap / k_pen) and back, flipping the friction at every
-        # iteration. A face whose slip direction reverses is held stuck (force = elastic
-        # trial, stick stiffness) until Newton has converged; it is then released to slide
-        # only if its stick force exceeds the capacity, from where its slip direction is
-        # the right one (an active-set strategy; it switches each face at most twice).
-        for k in range(nf):
-            if cap[k] <= 0.0:
-                continue
-            if not forced[k] and not released[k] and not new_stuck[k]:
-                d0, d1 = ffr[k, 0] / cap[k], ffr[k, 1] / cap[k]
-                if d0 * prev_dir[k, 0] + d1 * prev_dir[k, 1] < 0.0:
-                    forced[k] = True
-                prev_dir[k, 0] = d0
-                prev_dir[k, 1] = d1
-            if forced[k]:
-                ffr[k, 0] = -k_pen * (x[k, 0] - anchor[k, 0])
-                ffr[k, 1] = -k_pen * (x[k, 1] - anchor[k, 1])
-                ktan[k, 0, 0] = k_pen
-                ktan[k, 1, 1] = k_pen
-                ktan[k, 0, 1] = 0.0
-                ktan[k, 1, 0] = 0.0
-                new_anchor[k, 0] = anchor[k, 0]
-                new_anchor[k, 1] = anchor[k, 1]
-                new_stuck[k] = True
-        norm = 0.0
-        for k in range(nf):
-            for c in range(2):
-                r1 = fint[k, c] - fext[k, c] - ffr[k, c]
-                if inertia:
-                    r0 = fint0[k, c] - fext0[k, c] - ffr0[k, c]
-                    r = mass[k, c] * xdd[k, c] + (1.0 + alpha) * r1 - alpha * r0
-                else:
-                    r = r1
-                if fixed[k]:
-                    r = 0.0
-                res[k, c] = r
-                norm = max(norm, abs(r))
+    for it in range(sc.max_newton):
+        _kinematics(st, trial, sc, h)
+        _forces(trial, kax, ch)
+        _friction(st.anchor, cap, sc.k_pen, ktan, trial)
+        _hold_reversing(st.anchor, cap, sc.k_pen, ktan, trial, prev_dir, forced, released)
+        norm = _residual(st, trial, ch, wall.fixed, sc, res)
         if not math.isfinite(norm):
-            return False
+            return False, it + 1
         if norm <= 1e-10 * scale_ref + 1e-15:
-            violated = False
-            for k in range(nf):
-                if forced[k] and math.hypot(ffr[k, 0], ffr[k, 1]) > cap[k] * (1.0 + 1e-12):
-                    forced[k] = False
-                    released[k] = True
-                    violated = True
-            if not violated:
-                return True
+            if not _release_violated(cap, trial, forced, released):
+                return True, it + 1
             continue
-        s = 1.0 + alpha if inertia else 1.0
-        cs = (1.0 + alpha) * gamma / (beta * h) if inertia else 0.0
-        ab[:, :] = 0.0
-        for k in range(nf):
-            for c in range(2):
-                ab[2, 2 * k + c] = mass[k, c] / (beta * h * h) if inertia else 0.0
-        for i in range(n):
-            ka = s * kax[i] + cs * c_ax[i]
-            kp = s * k_psi[i] + cs * c_psi[i]
-            for c, kk in ((0, ka), (1, kp)):
-                a_, b_ = 2 * i + c, 2 * i + 2 + c
-                ab[2, a_] += kk
-                ab[2, b_] += kk
-                ab[0, b_] -= kk
-                ab[4, a_] -= kk
-        for k in range(nf):
-            ab[2, 2 * k] += s * ktan[k, 0, 0]
-            ab[2, 2 * k + 1] += s * ktan[k, 1, 1]
-            ab[1, 2 * k + 1] = s * ktan[k, 0, 1]
-            ab[3, 2 * k] = s * ktan[k, 1, 0]
-        for k in range(nf):
-            for c in range(2):
-                rhs[2 * k + c] = -res[k, c]
-        for k in range(nf):
-            if fixed[k]:
-                for c in range(2):
-                    i = 2 * k + c
-                    for off in range(-2, 3):
-                        j = i + off
-                        if off != 0 and 0 <= j < 2 * nf:
-                            ab[2 + i - j, j] = 0.0
-                            ab[2 + j - i, i] = 0.0
-                    ab[2, i] = 1.0
-                    rhs[i] = 0.0
+        _assemble(ab, rhs, res, kax, ktan, ch, wall.fixed, sc, h)
         if not _band_solve(ab, rhs):
-            return False
+            return False, it + 1
         for k in range(nf):
             for c in range(2):
-                x[k, c] += rhs[2 * k + c]
-    return False
+                trial.x[k, c] += rhs[2 * k + c]
+    return False, sc.max_newton
 
 
 @numba.njit(**_JIT)
-def _run(times, x, xd, xdd, fint, fext, ffr, anchor, stuck, out, inertia, alpha, gamma, beta,
-         mass, fixed, length, area, kind, p0, p1, law_index, tx, ty, tn, k_psi, c_ax, c_psi,
-         lo, hi, q_s, q_k, d_c, slip, lc, k_pen, p_t, p_v, load_area, ratio, check_extraction,
-         check_sliding, row0, n_rows, max_halvings):  # pragma: no cover - compiled
-    """Integrate output rows row0+1 .. row0+n_rows; returns (rows done, status, steps, t).
+def _accept(st, trial):  # pragma: no cover - compiled
+    """Make the converged trial the current state; accumulate the slip of the anchors."""
+    for k in range(st.x.shape[0]):
+        if trial.stuck[k]:
+            st.slip[k] = 0.0
+        else:
+            st.slip[k] += math.hypot(trial.anchor[k, 0] - st.anchor[k, 0],
+                                     trial.anchor[k, 1] - st.anchor[k, 1])
+    st.x[:, :] = trial.x
+    st.xd[:, :] = trial.xd
+    st.xdd[:, :] = trial.xdd
+    st.fint[:, :] = trial.fint
+    st.fext[:, :] = trial.fext
+    st.ffr[:, :] = trial.ffr
+    st.anchor[:, :] = trial.anchor
+    st.stuck[:] = trial.stuck
 
-    status: the kernel codes of :mod:`thrombosim.solvers.base`.
+
+@numba.njit(**_JIT)
+def _beats_friction(st, t1, wall, load):  # pragma: no cover - compiled
+    """True when the load at t1 exceeds the whole static friction (no equilibrium)."""
+    f_load = load.area * _profile(t1, load.p_t, load.p_v) * math.sqrt(1.0 + load.ratio
+                                                                      * load.ratio)
+    total = 0.0
+    for k in range(st.x.shape[0]):
+        ov = _overlap(wall, k, st.x[k, 0])
+        if ov > 0.0:
+            total += wall.q_s * ov
+    return f_load > total
+
+
+@numba.njit(**_JIT)
+def _store(st, out, j):  # pragma: no cover - compiled
+    """Write the state into output row j."""
+    for k in range(st.x.shape[0]):
+        out.u[j, k] = st.x[k, 0]
+        out.v[j, k] = st.xd[k, 0]
+        out.psi[j, k] = st.x[k, 1]
+        out.vpsi[j, k] = st.xd[k, 1]
+        out.fx[j, k] = st.ffr[k, 0]
+        out.fp[j, k] = st.ffr[k, 1]
+
+
+@numba.njit(**_JIT)
+def _run(times, st, ch, wall, load, sc, out, check_extraction,
+         check_sliding):  # pragma: no cover - compiled
+    """Integrate from ``times[0]`` over the output instants ``times[1:]`` into rows 1.. of
+    ``out``.
+
+    Returns (rows done, status, steps, Newton iterations, step cuts, time reached); status:
+    the kernel codes of :mod:`thrombosim.solvers.base`. The Newton iterations include
+    those of rejected attempts; a step cut is a rejected attempt, retried with half the step.
     """
-    nf = x.shape[0]
-    x1 = np.empty_like(x)
-    xd1 = np.empty_like(x)
-    xdd1 = np.empty_like(x)
-    fint1 = np.empty_like(x)
-    fext1 = np.empty_like(x)
-    ffr1 = np.empty_like(x)
-    anchor1 = np.empty_like(x)
-    stuck1 = np.empty_like(stuck)
+    nf = st.x.shape[0]
+    n_rows = times.size - 1
+    trial = StepState(np.empty_like(st.x), np.empty_like(st.x), np.empty_like(st.x),
+                      np.empty_like(st.x), np.empty_like(st.x), np.empty_like(st.x),
+                      np.empty_like(st.x), np.empty_like(st.stuck), st.slip)
     steps = 0
-    for jr in range(n_rows):
-        j = row0 + jr + 1
+    newton = 0
+    cuts = 0
+    for j in range(1, n_rows + 1):
         t0, t1 = times[j - 1], times[j]
-        if check_sliding:
-            load = load_area * _profile(t1, p_t, p_v) * math.sqrt(1.0 + ratio * ratio)
-            total = 0.0
-            for k in range(nf):
-                ov = min(hi[k] + x[k, 0], lc) - max(lo[k] + x[k, 0], 0.0)
-                if ov > 0.0:
-                    total += q_s * ov
-            if load > total:
-                return jr, SLIDING, steps, t1
+        if check_sliding and _beats_friction(st, t1, wall, load):
+            return j - 1, SLIDING, steps, newton, cuts, t1
         sub = 1
         t = t0
         while t < t1 - 1e-12 * (t1 - t0):
             h = (t1 - t0) / sub
             tn1 = min(t + h, t1)
-            ok = _step(x, xd, xdd, fint, fext, ffr, anchor, stuck, tn1, tn1 - t, inertia, alpha,
-                       gamma, beta, mass, fixed, length, area, kind, p0, p1, law_index, tx, ty,
-                       tn, k_psi, c_ax, c_psi, lo, hi, q_s, q_k, d_c, slip, lc, k_pen, p_t,
-                       p_v, load_area, ratio, x1, xd1, xdd1, fint1, fext1, ffr1, anchor1,
-                       stuck1)
+            ok, its = _step(st, trial, tn1, tn1 - t, ch, wall, load, sc)
+            newton += its
             if not ok:
+                cuts += 1
                 sub *= 2
-                if sub > 2**max_halvings:
-                    return jr, NEWTON_FAILED, steps, t
+                if sub > 2**sc.max_halvings:
+                    return j - 1, NEWTON_FAILED, steps, newton, cuts, t
                 continue
-            for k in range(nf):
-                if stuck1[k]:
-                    slip[k] = 0.0
-                else:
-                    slip[k] += math.hypot(anchor1[k, 0] - anchor[k, 0],
-                                          anchor1[k, 1] - anchor[k, 1])
-            x[:, :] = x1
-            xd[:, :] = xd1
-            xdd[:, :] = xdd1
-            fint[:, :] = fint1
-            fext[:, :] = fext1
-            ffr[:, :] = ffr1
-            anchor[:, :] = anchor1
-            stuck[:] = stuck1
+            _accept(st, trial)
             t = tn1
             steps += 1
-        for k in range(nf):
-            out[0, j, k] = x[k, 0]
-            out[1, j, k] = xd[k, 0]
-            out[2, j, k] = x[k, 1]
-            out[3, j, k] = xd[k, 1]
-            out[4, j, k] = ffr[k, 0]
-            out[5, j, k] = ffr[k, 1]
-        if check_extraction and x[nf - 1, 0] >= lc:
-            return jr + 1, EXTRACTED, steps, t1
-    return n_rows, RUNNING, steps, times[row0 + n_rows]
+        _store(st, out, j)
+        if check_extraction and st.x[nf - 1, 0] >= wall.lc:
+            return j, EXTRACTED, steps, newton, cuts, t1
+    return n_rows, RUNNING, steps, newton, cuts, times[n_rows]
 
 
 class _ImplicitBase(Solver):

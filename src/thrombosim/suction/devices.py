@@ -2,7 +2,10 @@
 
 Each preset is a mapping of user quantities (the same keys a case file uses) plus a
 citation. Values marked *assumed* are representative engineering estimates, not
-manufacturer data: replace them with measurements when available.
+manufacturer data: replace them with measurements when available. The vacuum of the
+pumps, syringes and the ASPIRE aspirator is taken from [F17]_ and [N18]_, the catheter
+classes from [F17]_, [N18]_ and [SG14]_; the tubing is assumed ([N18]_ shows that it can
+dominate the resistance of large-bore catheters).
 
 References
 ----------

@@ -4,18 +4,18 @@ Every element is a frozen dataclass built with the :mod:`thrombosim.case.fields`
 (user quantities such as ``"130 cm"``, ``"0.068 in"``, ``"-86.8 kPa"``, ``"3.5 mPa*s"``,
 stored in SI) plus small pure functions giving its bond-graph parameters:
 
-==============  =====================  ======================================
-bond graph      element                constitutive law (suction variables)
-==============  =====================  ======================================
-R               line resistance        s_a - s_b = R Q,  R = 128 mu L / (pi D^4)
-I               line inertance         s_a - s_b = I dQ/dt,  I = rho L / A
+==============  =======================  =========================================
+bond graph      element                  constitutive law (suction variables)
+==============  =======================  =========================================
+R               line resistance          s_a - s_b = R Q,  R = 128 mu L / (pi D^4)
+I               line inertance           s_a - s_b = I dQ/dt,  I = rho L / A
 C               wall + fluid compliance  dV = C ds,  C = (2 A r / (E h) + A / K) L
-Se              vacuum source          s = s_s(t)
-R (pump)        pump internal loss     Q = (s_s - s_can) / R_pump
-C (canister)    canister air           C_can = V_air / p_abs
-C (syringe)     syringe air pocket     C_pocket = V_pocket / p_abs
-TF              clot face              F = A_face s,  q = A_face v
-==============  =====================  ======================================
+Se              vacuum source            s = s_s(t)
+R (pump)        pump internal loss       Q = (s_s - s_can) / R_pump
+C (canister)    canister air             C_can = V_air / p_abs
+C (syringe)     syringe air pocket       C_pocket = V_pocket / p_abs
+TF              clot face                F = A_face s,  q = A_face v
+==============  =======================  =========================================
 
 Sign convention: the circuit works in *suction* s = p_ref - p [Pa], positive for a vacuum
 (``"-86.8 kPa"`` gauge is s = 86.8 kPa), and in flows positive towards the pump [m^3/s].

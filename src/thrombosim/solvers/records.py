@@ -1,0 +1,62 @@
+"""Named records the compiled solver kernels take instead of dozens of positionals.
+
+numba compiles a namedtuple of arrays and scalars as a typed record: a kernel reads
+``chain.k_psi[i]`` or ``wall.lc`` by name, and the arrays inside stay mutable. The records
+here describe the chain and its loads and are shared by every method; a method keeps its
+own state records beside its kernel.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numpy as np
+
+from thrombosim.model.chain import ChainModel
+
+#: The slices and faces: lumped masses [kg] (axial and circumferential) and their
+#: inverses, slice length [m] and section [m^2], the material law of each slice (code,
+#: parameters, tables), torsional stiffness [N/m] and dampings [N s/m].
+ChainArrays = namedtuple("ChainArrays", "mass mass_psi inv_m inv_mp length area kind p0 p1 "
+                         "law_index table_x table_y table_n k_psi c_ax c_psi")
+#: The wall: tributary interval of each face [m], friction per length (static, kinetic)
+#: [N/m], slip-weakening distance [m], contact length [m], faces held fixed.
+WallArrays = namedtuple("WallArrays", "lo hi q_s q_k d_c lc fixed")
+#: The suction load: profile times [s] and pressures [Pa], loaded area [m^2], torsion
+#: ratio T / (F r).
+LoadArrays = namedtuple("LoadArrays", "p_t p_v area ratio")
+#: Output rows (row, face) of the states and the wall friction; ``circ`` holds the coupled
+#: circuit's rows (5, row) when there is one.
+OutputBuffers = namedtuple("OutputBuffers", "u v psi vpsi fx fp circ")
+
+
+def chain_arrays(model: ChainModel) -> ChainArrays:
+    """The chain of ``model`` as a kernel record."""
+    with np.errstate(divide="ignore"):
+        inv_m = 1.0 / model.face_mass
+        inv_mp = 1.0 / model.face_mass_psi
+    return ChainArrays(model.face_mass, model.face_mass_psi, inv_m, inv_mp, model.slice_length,
+                       model.area, model.kind, model.p0, model.p1,
+                       np.ascontiguousarray(model.law_index, dtype=np.int64), model.table_x,
+                       model.table_y, model.table_n, model.k_psi, model.c_axial, model.c_psi)
+
+
+def wall_arrays(model: ChainModel) -> WallArrays:
+    """The wall contact of ``model`` as a kernel record."""
+    return WallArrays(model.tributary_lo, model.tributary_hi, model.friction_static,
+                      model.friction_kinetic, model.slip_weakening_distance,
+                      model.contact_length, model.fixed)
+
+
+def load_arrays(model: ChainModel) -> LoadArrays:
+    """The suction load of ``model`` as a kernel record."""
+    return LoadArrays(model.pressure_times, model.pressure_values, model.load_area,
+                      model.torsion_ratio)
+
+
+def output_buffers(buffers: dict[str, np.ndarray], circuit: np.ndarray | None = None
+                   ) -> OutputBuffers:
+    """The solver skeleton's row buffers as a kernel record (``circuit``: (5, rows))."""
+    circ = np.zeros((5, 0)) if circuit is None else circuit
+    return OutputBuffers(buffers["u"], buffers["v"], buffers["psi"], buffers["vpsi"],
+                         buffers["fx"], buffers["fp"], circ)
