@@ -15,6 +15,7 @@ import numba
 import numpy as np
 
 from thrombosim.case.casefile import Case
+from thrombosim.case.units import to_unit
 from thrombosim.model.chain import ChainModel, build_chain
 from thrombosim.model.materials import PAPER_SPRING_WARNING, PAPER_TABLE, TABLE
 from thrombosim.model.risk import HIGH_STRESS, FragmentationAssessment, assess_fragmentation
@@ -247,13 +248,13 @@ def _physics_warnings(case: Case, model: ChainModel, out: SolverOutput,
         s_cav = circuit.blood.cavitation_suction
         peak = float(np.max(f["suction_pressure"]))
         if peak > s_cav:
-            w.append(f"the coupled face suction reaches {peak / 1e3:.4g} kPa, beyond the "
-                     f"cavitation limit {s_cav / 1e3:.4g} kPa that `thrombosim circuit` "
+            w.append(f"the coupled face suction reaches {to_unit(peak, 'kPa'):.4g} kPa, beyond the "
+                     f"cavitation limit {to_unit(s_cav, 'kPa'):.4g} kPa that `thrombosim circuit` "
                      "applies; the coupled run does not model the vapour cavity")
     vm = float(np.max(f["von_mises_stress"])) if f["von_mises_stress"].size else 0.0
     if vm >= HIGH_STRESS:
-        w.append(f"von Mises stress reaches {vm / 1e3:.4g} kPa: real clots break at tens of "
-                 "kPa in tension, so the paper's 0.4 MPa limit is likely "
+        w.append(f"von Mises stress reaches {to_unit(vm, 'kPa'):.4g} kPa: real clots break at "
+                 "tens of kPa in tension, so the paper's 0.4 MPa limit is likely "
                  "optimistic; check failure.stress_limit")
     if case.suction.profile == "ramp" and case.suction.rise_time > case.solver.duration:
         w.append(f"the ramp (rise time {case.suction.rise_time:g} s) does not reach the full "
@@ -309,12 +310,32 @@ def to_dataset(result: SimulationResult):
     return xr.Dataset(data_vars, coords=coords, attrs=attrs)
 
 
-def _kpa(x: float) -> float:
-    return round(float(x) / 1e3, 9)
+#: unit of a summary value by the suffix of its key; values are computed in SI and
+#: converted here, in one place (longest suffix first)
+SUMMARY_UNITS: tuple[tuple[str, str], ...] = (
+    ("_mL_per_s", "mL/s"), ("_N_mm", "N*mm"), ("_kPa", "kPa"), ("_mm", "mm"),
+    ("_mL", "mL"), ("_deg", "deg"),
+)
+
+
+def summary_in_user_units(si: dict) -> dict:
+    """Convert the SI values of a summary to the unit named by each key's suffix."""
+    out = {}
+    for key, value in si.items():
+        unit = next((u for suffix, u in SUMMARY_UNITS if key.endswith(suffix)), None)
+        if unit is not None and isinstance(value, float):
+            value = float(to_unit(value, unit))
+            if unit == "kPa":
+                value = round(value, 9)
+        out[key] = value
+    return out
 
 
 def make_summary(result: SimulationResult) -> dict:
-    """The scalar results of a run, with units in the keys (JSON-ready)."""
+    """The scalar results of a run, with units in the keys (JSON-ready).
+
+    Values are computed in SI and converted by :func:`summary_in_user_units`.
+    """
     f, out, model, case = result.fields, result.output, result.model, result.case
     vm = f["von_mises_stress"]
     i_t, i_s = np.unravel_index(int(np.argmax(vm)), vm.shape) if vm.size else (0, 0)
@@ -331,32 +352,32 @@ def make_summary(result: SimulationResult) -> dict:
         s_face = f["suction_pressure"]
         target = 0.9 * float(np.max(model.pressure_values))
         hit = np.flatnonzero(s_face >= target)
-        extra = {"aspirated_volume_mL": float(f["aspirated_volume"][-1]) * 1e6,
-                 "source_volume_mL": float(f["source_volume"][-1]) * 1e6,
+        extra = {"aspirated_volume_mL": float(f["aspirated_volume"][-1]),
+                 "source_volume_mL": float(f["source_volume"][-1]),
                  "time_to_90pct_vacuum_s": float(out.time[hit[0]]) if hit.size else None,
-                 "peak_tip_flow_mL_per_s": float(np.max(f["tip_flow"])) * 1e6}
-    return {
+                 "peak_tip_flow_mL_per_s": float(np.max(f["tip_flow"]))}
+    return summary_in_user_units({
         "case": case.name,
         "solver": out.method,
         "status": str(getattr(out.status, "value", out.status)),
         "slices": model.n_slices,
-        "max_von_mises_stress_kPa": _kpa(vm.max()),
+        "max_von_mises_stress_kPa": float(vm.max()),
         "max_von_mises_slice": int(i_s) + 1,
         "max_von_mises_time_s": float(out.time[i_t]),
-        "max_axial_stress_kPa": _kpa(np.max(f["axial_stress"])),
-        "max_shear_stress_kPa": _kpa(np.max(np.abs(f["shear_stress"]))),
-        "max_tresca_shear_stress_kPa": _kpa(np.max(f["tresca_shear_stress"])),
+        "max_axial_stress_kPa": float(np.max(f["axial_stress"])),
+        "max_shear_stress_kPa": float(np.max(np.abs(f["shear_stress"]))),
+        "max_tresca_shear_stress_kPa": float(np.max(f["tresca_shear_stress"])),
         "max_strain": float(np.max(f["strain"])),
-        "max_elongation_mm": float(np.max(f["clot_elongation"])) * 1e3,
-        "final_elongation_mm": float(f["clot_elongation"][-1]) * 1e3,
-        "max_twist_deg": float(np.degrees(np.max(np.abs(f["clot_twist"])))),
-        "final_displacement_mm": float(out.u[-1, 0]) * 1e3,
-        "contact_pressure_kPa": _kpa(model.contact_pressure),
+        "max_elongation_mm": float(np.max(f["clot_elongation"])),
+        "final_elongation_mm": float(f["clot_elongation"][-1]),
+        "max_twist_deg": float(np.max(np.abs(f["clot_twist"]))),
+        "final_displacement_mm": float(out.u[-1, 0]),
+        "contact_pressure_kPa": float(model.contact_pressure),
         "resistive_force_N": res_static if model.can_slide else None,
         "kinetic_resistive_force_N": res_kinetic if model.can_slide else None,
         "peak_suction_force_N": float(np.max(f["load_force"])),
-        "peak_suction_pressure_kPa": _kpa(np.max(f["suction_pressure"])),
-        "peak_torque_N_mm": float(np.max(f["load_torque"])) * 1e3,
+        "peak_suction_pressure_kPa": float(np.max(f["suction_pressure"])),
+        "peak_torque_N_mm": float(np.max(f["load_torque"])),
         "slip_onset_time_s": float(out.time[moving[0]]) if moving.size else None,
         "slip_onset_force_N": float(f["load_force"][moving[0]]) if moving.size else None,
         "extracted": out.status == "extracted",
@@ -364,7 +385,7 @@ def make_summary(result: SimulationResult) -> dict:
         "fragmentation": frag.fragmentation,
         "fragmentation_time_s": frag.time,
         "fragmentation_slice": None if frag.slice_index is None else frag.slice_index + 1,
-        "stress_limit_kPa": _kpa(case.failure.stress_limit),
+        "stress_limit_kPa": float(case.failure.stress_limit),
         "safety_factor": frag.safety_factor if np.isfinite(frag.safety_factor) else None,
         "time_step_s": out.time_step,
         "output_step_s": case.solver.time_step,
@@ -373,4 +394,4 @@ def make_summary(result: SimulationResult) -> dict:
         "warnings": list(result.warnings),
         "notes": list(result.model.notes) + list(out.notes),
         **extra,
-    }
+    })

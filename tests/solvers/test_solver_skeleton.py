@@ -99,3 +99,22 @@ def test_status_is_a_plain_string_in_the_summary():
     result = simulate(make_case({"solver.method": "newmark"}))
     assert result.summary["status"] == "completed"
     assert result.output.message == MESSAGES[Status.COMPLETED]
+
+
+def test_estimated_time_above_the_limit_is_refused():
+    case = make_case({"solver.method": "explicit", "solver.duration": "60 s",
+                      "clot.slices": 400, "solver.time_limit": "1 s"})
+    with pytest.raises(CostError) as err:
+        simulate(case)
+    assert "solver.time_limit" in str(err.value) and "estimated" in str(err.value)
+
+
+def test_summary_values_are_the_dataset_values_in_the_units_of_their_keys():
+    result = simulate(make_case({"solver.method": "newmark", "suction.torsion_ratio": 0.5}))
+    s, ds = result.summary, result.dataset
+    assert s["max_elongation_mm"] == pytest.approx(float(ds.clot_elongation.max()) * 1000)
+    assert s["max_von_mises_stress_kPa"] == pytest.approx(
+        float(ds.von_mises_stress.max()) / 1000, abs=1e-9)
+    assert s["peak_torque_N_mm"] == pytest.approx(float(ds.load_torque.max()) * 1000)
+    assert s["max_twist_deg"] == pytest.approx(
+        math.degrees(float(abs(ds.clot_twist).max())))

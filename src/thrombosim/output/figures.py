@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from thrombosim.case.units import to_unit
 from thrombosim.simulation import SimulationResult
 
 
@@ -43,7 +44,7 @@ def plot_displacement(result: SimulationResult, ax=None):
     """Displacement of each slice vs time [mm] (the paper's Fig. 11)."""
     ax = _axes(ax)
     t = result.output.time
-    d = result.fields["displacement"] * 1e3
+    d = to_unit(result.fields["displacement"], "mm")
     _slice_lines(ax, t, d)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("displacement [mm]")
@@ -56,9 +57,9 @@ def plot_stress(result: SimulationResult, ax=None, variable: str = "von_mises_st
     """Stress of each slice vs time [kPa] (the paper's Fig. 12)."""
     ax = _axes(ax)
     t = result.output.time
-    s = result.fields[variable] * 1e-3
+    s = to_unit(result.fields[variable], "kPa")
     _slice_lines(ax, t, s)
-    limit = result.case.failure.stress_limit * 1e-3
+    limit = to_unit(result.case.failure.stress_limit, "kPa")
     if limit <= 2.0 * max(float(s.max()), 1e-12):
         ax.axhline(limit, color="r", ls="--", lw=1, label="stress limit")
     ax.set_xlabel("time [s]")
@@ -71,8 +72,8 @@ def plot_stress(result: SimulationResult, ax=None, variable: str = "von_mises_st
 def plot_stress_elongation(result: SimulationResult, ax=None, label: str | None = None):
     """Maximum von Mises stress over the slices vs clot elongation (the paper's Fig. 14)."""
     ax = _axes(ax)
-    e = result.fields["clot_elongation"] * 1e3
-    s = result.fields["von_mises_stress"].max(axis=1) * 1e-3
+    e = to_unit(result.fields["clot_elongation"], "mm")
+    s = to_unit(result.fields["von_mises_stress"].max(axis=1), "kPa")
     ax.plot(e, s, lw=1.5, label=label or result.case.name)
     i = int(np.argmax(s))
     ax.plot(e[i], s[i], "o", ms=4)

@@ -39,6 +39,10 @@ logger = logging.getLogger(__name__)
 
 _SUBSTEP_SAFETY = 0.9
 _CHUNK_STEPS = 200_000
+#: kernel-internal code: the circuit changes mode (never returned to the base loop)
+_MODE_CHANGE = -1
+#: a tip change within this fraction of a step of a step's start counts as reached
+_TIME_TOL = 1e-6
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -108,7 +112,7 @@ WallArrays = namedtuple("WallArrays", "lo hi q_s q_k d_c lc fixed")
 LoadArrays = namedtuple("LoadArrays", "p_t p_v area ratio")
 StepMatrices = namedtuple("StepMatrices", "phi g0 g1 h cz d e")
 CircuitState = namedtuple("CircuitState", "on corked mats t_change nodes cavities s_cav z ps_t "
-                          "ps_v area vclot")
+                          "ps_v area vclot resume")
 FaceState = namedtuple("FaceState", "u v psi vpsi stuck fx fp slip")
 OutputBuffers = namedtuple("OutputBuffers", "u v psi vpsi fx fp circ")
 
@@ -133,7 +137,7 @@ def _circuit_free(mats, z, zf, p_now, q_now, p_next):  # pragma: no cover - comp
     return s_free, gain
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _mode_changed(circ, z, t, dt):  # pragma: no cover - compiled
     """Whether the circuit leaves its current mode at the start of a step at time t: the
     tip's next change is reached, or a node's suction crossed the cavitation suction."""
@@ -145,7 +149,7 @@ def _mode_changed(circ, z, t, dt):  # pragma: no cover - compiled
     return False
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _face_update(k, ax, cf, mk, inv_mk, st, ch, wall, dt, inv_dt, torsion
                  ):  # pragma: no cover - compiled
     """Velocities and wall friction of face k over the step for the net forces ax, cf [N]
@@ -187,11 +191,14 @@ def _face_update(k, ax, cf, mk, inv_mk, st, ch, wall, dt, inv_dt, torsion
 
 @numba.njit(cache=True, error_model="numpy")
 def _explicit_steps(st, ch, wall, load, circ, out, t0, dt, n_sub, n_out, check_extraction,
-                    u_limit):  # pragma: no cover - compiled
-    """Integrate ``n_out`` output steps of ``n_sub`` sub-steps; rows 1..n_out of ``out``.
+                    u_limit, io0, sub0):  # pragma: no cover - compiled
+    """Integrate output steps io0..n_out-1 of ``n_sub`` sub-steps; rows io0+1..n_out of
+    ``out``, starting at sub-step ``sub0`` of row io0 at time t0 [s].
 
-    Returns (rows done, kernel status code, time reached) with the codes of
-    :mod:`thrombosim.solvers.base` (0 running, 1 extracted, 2 diverged, 5 left the range).
+    Returns (output step reached, kernel status code, time reached) with the codes of
+    :mod:`thrombosim.solvers.base` (0 running, 1 extracted, 2 diverged, 5 left the range)
+    and :data:`_MODE_CHANGE`: the circuit changes mode before the next sub-step, which is
+    sub-step ``circ.resume[0]`` of output step ``io``.
     """
     u, v, psi, vpsi, stuck, fx, fp, slip = st
     n = ch.kind.size
@@ -204,6 +211,7 @@ def _explicit_steps(st, ch, wall, load, circ, out, t0, dt, n_sub, n_out, check_e
     z = circ.z
     nz = z.size
     zf = np.empty(nz)
+    mats = circ.mats
     s_face = 0.0
     flow = 0.0
     done = False
@@ -213,20 +221,22 @@ def _explicit_steps(st, ch, wall, load, circ, out, t0, dt, n_sub, n_out, check_e
     for k in range(nf):
         if psi[k] != 0.0 or vpsi[k] != 0.0:
             torsion = True
-    for io in range(n_out):
-        for _ in range(n_sub):
+    for io in range(io0, n_out):
+        for isub in range(sub0 if io == io0 else 0, n_sub):
             # suction on the face: the profile, or the coupled circuit advanced exactly over
             # the step (first-order hold) with the face load implicit in the clot velocity
+            # and bounded by the cavitation suction
             damp0 = 0.0
             corked = False
             q_now = 0.0
             s_free = 0.0
             gain = 0.0
-            mats = circ.open
+            p_next = 0.0
             if circ.on:
-                corked = t >= circ.t_contact
-                if corked:
-                    mats = circ.cork
+                if _mode_changed(circ, z, t, dt):
+                    circ.resume[0] = isub
+                    return io, _MODE_CHANGE, t
+                corked = circ.corked
                 p_now, seg_s = _profile_value(t, circ.ps_t, circ.ps_v, seg_s)
                 p_next, seg_s = _profile_value(t + dt, circ.ps_t, circ.ps_v, seg_s)
                 q_now = circ.area * v[0] if corked else 0.0
@@ -258,45 +268,26 @@ def _explicit_steps(st, ch, wall, load, circ, out, t0, dt, n_sub, n_out, check_e
                 if k > 0:
                     ax += force[k - 1]
                     cf += shear[k - 1]
-                mk = ch.mass[k]
-                inv_mk = ch.inv_m[k]
+                if k == 0 and corked:
+                    # the face suction is min(s_free + gain q_next, s_cav): take the linear
+                    # branch; if its end-of-step suction is above s_cav, the cavity branch
+                    # (constant load A s_cav) is the solution (the load only falls as the
+                    # face speeds up, gain <= 0)
+                    v0, vp0, st0, sl0 = v[0], vpsi[0], stuck[0], slip[0]
+                    mk = ch.mass[0] + dt * damp0
+                    _face_update(0, ax + f_load, cf + load.ratio * (f_load - damp0 * v0), mk,
+                                 1.0 / mk, st, ch, wall, dt, inv_dt, torsion)
+                    if s_free + gain * circ.area * v[0] > circ.s_cav:
+                        v[0], vpsi[0], stuck[0], slip[0] = v0, vp0, st0, sl0
+                        f_cav = load.area * circ.s_cav
+                        _face_update(0, ax + f_cav, cf + load.ratio * f_cav, ch.mass[0],
+                                     ch.inv_m[0], st, ch, wall, dt, inv_dt, torsion)
+                    continue
                 if k == 0:
                     ax += f_load
-                    cf += load.ratio * (f_load - damp0 * v[0])
-                    if damp0 != 0.0:
-                        mk = ch.mass[0] + dt * damp0
-                        inv_mk = 1.0 / mk
-                if wall.fixed[k]:
-                    v[k] = 0.0
-                    vpsi[k] = 0.0
-                    fx[k] = -ax
-                    fp[k] = -cf
-                    continue
-                ov = min(wall.hi[k] + u[k], wall.lc) - max(wall.lo[k] + u[k], 0.0)
-                cap = 0.0
-                if ov > 0.0:
-                    cap = _weakened(wall.q_s, wall.q_k, wall.d_c, slip[k], stuck[k]) * ov
-                if cap > 0.0:
-                    fxs = -(ch.mass[k] * v[k] * inv_dt + ax)
-                    fps = -(ch.mass_psi[k] * vpsi[k] * inv_dt + cf)
-                    if math.hypot(fxs, fps) <= cap:
-                        fx[k] = fxs
-                        fp[k] = fps
-                        v[k] = 0.0
-                        vpsi[k] = 0.0
-                        stuck[k] = True
-                        slip[k] = 0.0
-                        continue
-                    fx[k], fp[k] = _slip_friction(fxs, fps, cap, mk, ch.mass_psi[k])
-                else:
-                    fx[k] = 0.0
-                    fp[k] = 0.0
-                stuck[k] = False
-                v[k] = (ch.mass[k] * v[k] + dt * (ax + fx[k])) * inv_mk
-                if torsion:
-                    vpsi[k] += dt * (cf + fp[k]) * ch.inv_mp[k]
-                if cap > 0.0:
-                    slip[k] += dt * math.sqrt(v[k] * v[k] + vpsi[k] * vpsi[k])
+                    cf += load.ratio * f_load
+                _face_update(k, ax, cf, ch.mass[k], ch.inv_m[k], st, ch, wall, dt, inv_dt,
+                             torsion)
             for k in range(nf):
                 u[k] += dt * v[k]
                 if torsion:
@@ -305,8 +296,8 @@ def _explicit_steps(st, ch, wall, load, circ, out, t0, dt, n_sub, n_out, check_e
                 q_next = circ.area * v[0] if corked else 0.0
                 for a in range(nz):
                     z[a] = zf[a] + mats.g1[a, 1] * q_next
-                s_face = s_free + gain * q_next
-                flow = mats.d[1, 0] * p_next + mats.d[1, 1] * q_next
+                s_face = min(s_free + gain * q_next, circ.s_cav)
+                flow = mats.d[1, 0] * p_next + mats.d[1, 1] * q_next + mats.e[1]
                 for a in range(nz):
                     flow += mats.cz[1, a] * z[a]
                 circ.vclot[0] += 0.5 * dt * (q_now + q_next)
@@ -399,14 +390,14 @@ class ExplicitSolver(Solver):
                           model.contact_length, model.fixed)
         load = LoadArrays(model.pressure_times, model.pressure_values, model.load_area,
                           model.torsion_ratio)
-        circuit = _circuit_state(model, dt, times)
+        circuit, steps = _circuit_state(model, dt, times)
         chunk = max(1, _CHUNK_STEPS // n_sub)
         initial = {"u": state.u.copy(), "v": v.copy(), "psi": state.psi.copy(),
                    "vpsi": state.vpsi.copy(), "fx": state.fx.copy(), "fp": state.fp.copy()}
         run = Run(model, options, times, dt, n_sub, chunk, initial, notes=notes)
         circ_buf = np.zeros((5, min(chunk, times.size - 1) + 1))
         run.data.update(state=state, chain=ch, wall=wall, load=load, circuit=circuit,
-                        circ_buf=circ_buf, dt_stable=dt_stable,
+                        circ_buf=circ_buf, dt_stable=dt_stable, steps=steps, mode_changes=0,
                         check=bool(options.stop_on_extraction and model.can_slide),
                         u_limit=1e3 * max(model.slice_length * model.n_slices, 1e-3))
         if circuit.on:
@@ -419,11 +410,19 @@ class ExplicitSolver(Solver):
         d = run.data
         out = OutputBuffers(buffers["u"], buffers["v"], buffers["psi"], buffers["vpsi"],
                             buffers["fx"], buffers["fp"], d["circ_buf"])
-        done, code, t_end = _explicit_steps(d["state"], d["chain"], d["wall"], d["load"],
-                                            d["circuit"], out, run.times[row0], run.time_step,
-                                            run.substeps, n_rows, d["check"], d["u_limit"])
-        run.steps += done * run.substeps
-        return int(done), int(code), float(t_end)
+        io, sub, t = 0, 0, float(run.times[row0])
+        while True:
+            io, code, t = _explicit_steps(d["state"], d["chain"], d["wall"], d["load"],
+                                               d["circuit"], out, t, run.time_step,
+                                               run.substeps, n_rows, d["check"], d["u_limit"],
+                                               io, sub)
+            if code != _MODE_CHANGE:
+                break
+            sub = int(d["circuit"].resume[0])
+            d["circuit"] = _circuit_mode(d["steps"], d["circuit"], t, run.time_step)
+            d["mode_changes"] += 1
+        run.steps += io * run.substeps
+        return int(io), int(code), float(t)
 
     def failure_message(self, run: Run, status: Status, t_end: float) -> str:
         return (f"the explicit solution diverged at t = {t_end:.4g} s (displacement beyond "
@@ -441,29 +440,49 @@ class ExplicitSolver(Solver):
             output.circuit = {k: rows[j].copy() for j, k in enumerate(names)}
             output.circuit["final_state"] = circuit.z[:-2].copy()
             output.circuit["initial_state"] = run.model.circuit.initial_state()
+            logger.debug("coupled circuit: %d mode changes", run.data["mode_changes"])
         return output
 
 
-def _circuit_state(model: ChainModel, dt: float, times: np.ndarray) -> CircuitState:
-    """The coupled circuit for the kernel: exact step matrices of both modes and state."""
+def _circuit_state(model: ChainModel, dt: float, times: np.ndarray
+                   ) -> tuple[CircuitState, object]:
+    """The coupled circuit for the kernel in its mode at t = 0, and its steps
+    (:class:`~thrombosim.suction.coupling.CircuitSteps`, ``None`` without a circuit)."""
     circuit = model.circuit
-    empty = StepMatrices(np.zeros((1, 1)), np.zeros((1, 2)), np.zeros((1, 2)),
-                         np.zeros((2, 1)), np.zeros((2, 2)))
     if circuit is None:
-        return CircuitState(False, 0.0, empty, empty, np.zeros(1), np.zeros(2), np.zeros(2),
-                            0.0, np.zeros(1))
-    from thrombosim.suction.coupling import step_matrices
+        empty = StepMatrices(np.zeros((1, 1)), np.zeros((1, 2)), np.zeros((1, 2)), np.zeros(1),
+                             np.zeros((2, 1)), np.zeros((2, 2)), np.zeros(2))
+        return CircuitState(False, False, empty, math.inf, np.zeros(1, dtype=np.int64),
+                            np.zeros(1, dtype=np.bool_), 0.0, np.zeros(1), np.zeros(2),
+                            np.zeros(2), 0.0, np.zeros(1), np.zeros(1, dtype=np.int64)), None
+    from thrombosim.suction.coupling import circuit_steps
 
-    modes = [StepMatrices(*_padded(*step_matrices(circuit, dt, c))) for c in (False, True)]
-    nz = modes[0].phi.shape[0]
-    z = np.zeros(nz)
-    z[: nz - 2] = circuit.initial_state()
-    fine = np.linspace(0.0, times[-1], 2001)
-    return CircuitState(True, model.contact_time, modes[0], modes[1], z, fine,
-                        np.asarray(circuit.source_suction(fine), dtype=float),
-                        circuit.face_area, np.zeros(1))
+    steps = circuit_steps(circuit, dt, model.contact_time)
+    z = steps.initial_state()
+    # the exact corners of the source suction, beyond the last instant a step reaches
+    ps_t, ps_v = circuit.source_suction_table(float(times[-1]) + 2.0 * dt)
+    nodes = np.ascontiguousarray(steps.node_indices, dtype=np.int64)
+    base = CircuitState(True, False, None, math.inf, nodes, np.zeros(nodes.size, dtype=np.bool_),
+                        float(steps.cavitation_suction), z,
+                        np.ascontiguousarray(ps_t, dtype=float),
+                        np.ascontiguousarray(ps_v, dtype=float), circuit.face_area, np.zeros(1),
+                        np.zeros(1, dtype=np.int64))
+    return _circuit_mode(steps, base, float(times[0]), dt), steps
 
 
-def _padded(phi, g0, g1, cz, d):
-    """The step matrices as contiguous float arrays (the kernel's record fields)."""
-    return tuple(np.ascontiguousarray(np.asarray(m, dtype=float)) for m in (phi, g0, g1, cz, d))
+def _circuit_mode(steps, circ: CircuitState, t: float, dt: float) -> CircuitState:
+    """The kernel's circuit record for the steps from time t [s] on, in the mode of the
+    tip schedule and of the cavities of the current state (``steps.step``).
+
+    A tip change less than ``_TIME_TOL`` steps ``dt`` [s] after t counts as reached: the
+    kernel's clock is a sum of steps, and a change on a step's start must not wait a step
+    for round-off.
+    """
+    tm = t + _TIME_TOL * dt
+    step = steps.step(tm, circ.z)
+    cavities = np.zeros(circ.nodes.size, dtype=np.bool_)
+    cavities[list(step.cavities)] = True
+    mats = StepMatrices(*(np.ascontiguousarray(np.array(m, dtype=float)) for m in
+                          (step.phi, step.g0, step.g1, step.h, step.cz, step.d, step.e)))
+    return circ._replace(corked=steps.corked(tm), mats=mats, t_change=steps.next_change(tm),
+                         cavities=cavities)

@@ -473,65 +473,55 @@ class _ImplicitBase(Solver):
         alpha = options.alpha if self.inertia else 0.0
         gamma, beta = 0.5 - alpha, 0.25 * (1.0 - alpha) ** 2
         nf = model.n_faces
-        mass = np.ascontiguousarray(np.stack([model.face_mass, model.face_mass_psi], axis=1))
+        mass = np.stack([model.face_mass, model.face_mass_psi], axis=1)
         free = ~model.fixed
-        x = np.zeros((nf, 2))
-        xd = np.zeros((nf, 2))
-        xd[free, 0] = model.initial_velocity if self.inertia else 0.0
+        ch = chain_arrays(model)
+        state = StepState(np.zeros((nf, 2)), np.zeros((nf, 2)), np.zeros((nf, 2)),
+                          np.zeros((nf, 2)), np.zeros((nf, 2)), np.zeros((nf, 2)),
+                          np.zeros((nf, 2)), np.ones(nf, dtype=np.bool_), np.zeros(nf))
+        state.xd[free, 0] = model.initial_velocity if self.inertia else 0.0
         k0 = model.small_strain_modulus * model.area / model.slice_length
         k_pen = PENALTY_FACTOR * float(np.max(np.maximum(k0, model.k_psi)))
-        fint = np.zeros((nf, 2))
-        kax = np.zeros(model.n_slices)
-        args = (model.slice_length, model.area, model.kind, model.p0, model.p1,
-                np.ascontiguousarray(model.law_index, dtype=np.int64), model.table_x,
-                model.table_y, model.table_n, model.k_psi, model.c_axial, model.c_psi)
-        _forces(x, xd, fint, kax, *args)
-        fext = np.zeros((nf, 2))
+        _forces(state, np.zeros(model.n_slices), ch)
         load0 = model.suction_force(np.array([0.0]))[0]
-        fext[0] = load0, model.torsion_ratio * load0
-        ffr = np.zeros((nf, 2))
-        xdd = np.zeros((nf, 2))
+        state.fext[0] = load0, model.torsion_ratio * load0
         if self.inertia:
-            xdd[free] = (fext - fint)[free] / mass[free]
+            state.xdd[free] = (state.fext - state.fint)[free] / mass[free]
+        x, xd, ffr = state.x, state.xd, state.ffr
         initial = {"u": x[:, 0].copy(), "v": xd[:, 0].copy(), "psi": x[:, 1].copy(),
                    "vpsi": xd[:, 1].copy(), "fx": ffr[:, 0].copy(), "fp": ffr[:, 1].copy()}
         run = Run(model, options, times, options.output_step, 1, _CHUNK_ROWS, initial)
         run.data.update(
-            x=x, xd=xd, xdd=xdd, fint=fint, fext=fext, ffr=ffr, anchor=np.zeros((nf, 2)),
-            stuck=np.ones(nf, dtype=np.bool_), slip=np.zeros(nf), alpha=alpha, gamma=gamma,
-            beta=beta, mass=mass, args=args, k_pen=k_pen,
+            state=state, chain=ch, wall=wall_arrays(model), load=load_arrays(model),
+            scheme=Scheme(bool(self.inertia), float(alpha), float(gamma), float(beta), k_pen,
+                          _MAX_NEWTON, _MAX_HALVINGS),
             check=bool(options.stop_on_extraction and model.can_slide),
-            sliding_check=(not self.inertia) and model.can_slide)
+            sliding_check=bool((not self.inertia) and model.can_slide))
         return run
 
     def advance(self, run: Run, row0: int, n_rows: int, buffers: dict[str, np.ndarray]
                 ) -> tuple[int, int, float]:
-        d, model = run.data, run.model
-        out = np.stack([buffers[k][: n_rows + 1] for k in ("u", "v", "psi", "vpsi", "fx",
-                                                          "fp")])
+        d = run.data
         times = run.times[row0:row0 + n_rows + 1]
-        done, code, nst, t_end = _run(
-            times, d["x"], d["xd"], d["xdd"], d["fint"], d["fext"], d["ffr"], d["anchor"],
-            d["stuck"], out, self.inertia, d["alpha"], d["gamma"], d["beta"], d["mass"],
-            model.fixed, *d["args"], model.tributary_lo, model.tributary_hi,
-            model.friction_static, model.friction_kinetic, model.slip_weakening_distance,
-            d["slip"], model.contact_length, d["k_pen"], model.pressure_times,
-            model.pressure_values, model.load_area, model.torsion_ratio, d["check"],
-            d["sliding_check"], 0, n_rows, _MAX_HALVINGS)
-        for j, k in enumerate(("u", "v", "psi", "vpsi", "fx", "fp")):
-            buffers[k][: n_rows + 1] = out[j]
-        run.steps += int(nst)
-        run.step_cuts += max(int(nst) - int(done), 0)
+        done, code, steps, newton, cuts, t_end = _run(
+            times, d["state"], d["chain"], d["wall"], d["load"], d["scheme"],
+            output_buffers(buffers), d["check"], d["sliding_check"])
+        run.steps += int(steps)
+        run.newton_iterations += int(newton)
+        run.step_cuts += int(cuts)
         if code == SLIDING:
             d["sliding_time"] = float(t_end)
         return int(done), int(code), float(t_end)
 
     def failure_message(self, run: Run, status: Status, t_end: float) -> str:
         return (f"{self.name}: Newton did not converge at t = {t_end:.4g} s even with the "
-                f"step cut {2**_MAX_HALVINGS} times; the material law may be outside its "
-                "range. No results were written.")
+                f"step cut to 1/{2**_MAX_HALVINGS} of solver.time_step; the material law "
+                "may be outside its range. No results were written.")
 
     def finish(self, run: Run, output: SolverOutput, code: int, row: int) -> SolverOutput:
+        if run.step_cuts:
+            output.notes.append(f"{self.name}: Newton did not converge on {run.step_cuts} "
+                                "step(s); each was retried with half the step")
         if code == SLIDING:
             cap = float(np.sum(run.model.capacity(output.u[-1])))
             output.warnings.append(

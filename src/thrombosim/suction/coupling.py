@@ -202,13 +202,6 @@ def circuit_step(circuit: Circuit, dt: float, tip_conductance: float,
     return step
 
 
-def step_matrices(circuit: Circuit, dt: float, corked: bool
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(phi, g0, g1, cz, d) of the liquid step, open or corked (see :func:`circuit_step`)."""
-    step = circuit_step(circuit, float(dt), circuit.tip_conductance(bool(corked)))
-    return tuple(np.array(m) for m in (step.phi, step.g0, step.g1, step.cz, step.d))
-
-
 @dataclass(frozen=True)
 class TipSchedule:
     """State of the catheter tip in time: piecewise constant over intervals.
