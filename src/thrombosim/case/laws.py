@@ -11,7 +11,11 @@ This module imports nothing heavy: the case layer uses it at load time.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import Any, TypeVar
+
+F = TypeVar("F", bound=Callable[..., Any])
 
 
 @dataclass(frozen=True)
@@ -120,3 +124,35 @@ def material_law_spec(name: str) -> MaterialLawSpec:
 def contact_model_spec(name: str) -> ContactModelSpec:
     """The registered contact model ``name`` (validated by the field's choices)."""
     return CONTACT_MODELS[name]
+
+
+def builder_registry(declared: Mapping[str, Any], what: str
+                     ) -> tuple[dict[str, Callable[..., Any]], Callable[[str], Callable[[F], F]]]:
+    """A registry of builders for the models ``declared`` here, and its decorator.
+
+    Parameters
+    ----------
+    declared : mapping
+        :data:`MATERIAL_LAWS` or :data:`CONTACT_MODELS`.
+    what : str
+        What a model is called in errors (``"material law"``).
+
+    Returns
+    -------
+    (dict, decorator)
+        ``builders[name]`` is filled by ``@builds(name)``, which refuses a name that is not
+        declared (a model must be declared once, here, before the physics can build it).
+    """
+    builders: dict[str, Callable[..., Any]] = {}
+
+    def builds(name: str) -> Callable[[F], F]:
+        if name not in declared:  # pragma: no cover - programming error
+            raise KeyError(f"{what} {name!r} is not declared in thrombosim.case.laws")
+
+        def deco(fn: F) -> F:
+            builders[name] = fn
+            return fn
+
+        return deco
+
+    return builders, builds

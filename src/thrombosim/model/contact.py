@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from thrombosim.case.laws import CONTACT_MODELS
+from thrombosim.case.laws import CONTACT_MODELS, builder_registry
 from thrombosim.case.units import to_unit
 from thrombosim.errors import ParameterError
 
@@ -97,20 +97,8 @@ class Wall:
 
 
 WallBuilder = Callable[[Any, Any, np.ndarray, float], Wall]
-#: wall builders of the registered contact models
-WALL_BUILDERS: dict[str, WallBuilder] = {}
-
-
-def builds(name: str) -> Callable[[WallBuilder], WallBuilder]:
-    """Decorator registering the wall builder of the contact model ``name``."""
-    if name not in CONTACT_MODELS:  # pragma: no cover - programming error
-        raise KeyError(f"contact model {name!r} is not declared in thrombosim.case.laws")
-
-    def deco(fn: WallBuilder) -> WallBuilder:
-        WALL_BUILDERS[name] = fn
-        return fn
-
-    return deco
+#: wall builders of the registered contact models, filled by ``@builds(name)``
+WALL_BUILDERS, builds = builder_registry(CONTACT_MODELS, "contact model")
 
 
 def _kinetic(contact: Any) -> float:

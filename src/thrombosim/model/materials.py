@@ -37,7 +37,7 @@ from typing import Any
 import numba
 import numpy as np
 
-from thrombosim.case.laws import MATERIAL_LAWS
+from thrombosim.case.laws import MATERIAL_LAWS, builder_registry
 from thrombosim.case.units import to_unit
 from thrombosim.errors import ParameterError
 from thrombosim.model.geometry import circle_area
@@ -230,20 +230,9 @@ _EMPTY = np.zeros(2)
 # typed loosely so that the model layer does not import the case layer back
 MaterialSection = Any
 LawBuilder = Callable[[MaterialSection, str], MaterialLaw]
-#: kernel builders of the registered material laws (:data:`thrombosim.case.laws.MATERIAL_LAWS`)
-LAW_BUILDERS: dict[str, LawBuilder] = {}
-
-
-def builds(name: str) -> Callable[[LawBuilder], LawBuilder]:
-    """Decorator registering the kernel builder of the material law ``name``."""
-    if name not in MATERIAL_LAWS:  # pragma: no cover - programming error
-        raise KeyError(f"material law {name!r} is not declared in thrombosim.case.laws")
-
-    def deco(fn: LawBuilder) -> LawBuilder:
-        LAW_BUILDERS[name] = fn
-        return fn
-
-    return deco
+#: kernel builders of the registered material laws (:data:`thrombosim.case.laws.MATERIAL_LAWS`),
+#: filled by ``@builds(name)``
+LAW_BUILDERS, builds = builder_registry(MATERIAL_LAWS, "material law")
 
 
 @builds("linear")
