@@ -137,7 +137,7 @@ def _circuit_free(mats, z, zf, p_now, q_now, p_next):  # pragma: no cover - comp
     return s_free, gain
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always")
+@numba.njit(cache=True, error_model="numpy")
 def _mode_changed(circ, z, t, dt):  # pragma: no cover - compiled
     """Whether the circuit leaves its current mode at the start of a step at time t: the
     tip's next change is reached, or a node's suction crossed the cavitation suction."""
@@ -147,46 +147,6 @@ def _mode_changed(circ, z, t, dt):  # pragma: no cover - compiled
         if (z[circ.nodes[i]] > circ.s_cav) != circ.cavities[i]:
             return True
     return False
-
-
-@numba.njit(cache=True, error_model="numpy", inline="always")
-def _face_update(k, ax, cf, mk, inv_mk, st, ch, wall, dt, inv_dt, torsion
-                 ):  # pragma: no cover - compiled
-    """Velocities and wall friction of face k over the step for the net forces ax, cf [N]
-    (exact Coulomb stick or slip); mk is the face's axial mass with any implicit load
-    damping [kg]."""
-    u, v, psi, vpsi, stuck, fx, fp, slip = st
-    if wall.fixed[k]:
-        v[k] = 0.0
-        vpsi[k] = 0.0
-        fx[k] = -ax
-        fp[k] = -cf
-        return
-    ov = min(wall.hi[k] + u[k], wall.lc) - max(wall.lo[k] + u[k], 0.0)
-    cap = 0.0
-    if ov > 0.0:
-        cap = _weakened(wall.q_s, wall.q_k, wall.d_c, slip[k], stuck[k]) * ov
-    if cap > 0.0:
-        fxs = -(ch.mass[k] * v[k] * inv_dt + ax)
-        fps = -(ch.mass_psi[k] * vpsi[k] * inv_dt + cf)
-        if math.hypot(fxs, fps) <= cap:
-            fx[k] = fxs
-            fp[k] = fps
-            v[k] = 0.0
-            vpsi[k] = 0.0
-            stuck[k] = True
-            slip[k] = 0.0
-            return
-        fx[k], fp[k] = _slip_friction(fxs, fps, cap, mk, ch.mass_psi[k])
-    else:
-        fx[k] = 0.0
-        fp[k] = 0.0
-    stuck[k] = False
-    v[k] = (ch.mass[k] * v[k] + dt * (ax + fx[k])) * inv_mk
-    if torsion:
-        vpsi[k] += dt * (cf + fp[k]) * ch.inv_mp[k]
-    if cap > 0.0:
-        slip[k] += dt * math.sqrt(v[k] * v[k] + vpsi[k] * vpsi[k])
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -259,7 +219,20 @@ def _explicit_steps(st, ch, wall, load, circ, out, t0, dt, n_sub, n_out, check_e
                                 + ch.c_psi[i] * (vpsi[i] - vpsi[i + 1]))
                 else:
                     shear[i] = 0.0
-            for k in range(nf):
+            # faces 0, 0 again if the coupled face load is bounded by the cavitation suction
+            # (below), 1, ..., n
+            v0, vp0, st0, sl0 = v[0], vpsi[0], stuck[0], slip[0]
+            for it in range(nf + 1):
+                k = max(it - 1, 0)
+                if it == 1:
+                    # the face suction is min(s_free + gain q_next, s_cav): if the linear
+                    # branch ends above s_cav, the cavity branch (constant load A s_cav) is
+                    # the solution (the suction only falls as the face speeds up, gain <= 0)
+                    if not (corked and s_free + gain * circ.area * v[0] > circ.s_cav):
+                        continue
+                    v[0], vpsi[0], stuck[0], slip[0] = v0, vp0, st0, sl0
+                    f_load = load.area * circ.s_cav
+                    damp0 = 0.0
                 ax = 0.0
                 cf = 0.0
                 if k < n:
@@ -268,26 +241,45 @@ def _explicit_steps(st, ch, wall, load, circ, out, t0, dt, n_sub, n_out, check_e
                 if k > 0:
                     ax += force[k - 1]
                     cf += shear[k - 1]
-                if k == 0 and corked:
-                    # the face suction is min(s_free + gain q_next, s_cav): take the linear
-                    # branch; if its end-of-step suction is above s_cav, the cavity branch
-                    # (constant load A s_cav) is the solution (the load only falls as the
-                    # face speeds up, gain <= 0)
-                    v0, vp0, st0, sl0 = v[0], vpsi[0], stuck[0], slip[0]
-                    mk = ch.mass[0] + dt * damp0
-                    _face_update(0, ax + f_load, cf + load.ratio * (f_load - damp0 * v0), mk,
-                                 1.0 / mk, st, ch, wall, dt, inv_dt, torsion)
-                    if s_free + gain * circ.area * v[0] > circ.s_cav:
-                        v[0], vpsi[0], stuck[0], slip[0] = v0, vp0, st0, sl0
-                        f_cav = load.area * circ.s_cav
-                        _face_update(0, ax + f_cav, cf + load.ratio * f_cav, ch.mass[0],
-                                     ch.inv_m[0], st, ch, wall, dt, inv_dt, torsion)
-                    continue
+                mk = ch.mass[k]
+                inv_mk = ch.inv_m[k]
                 if k == 0:
                     ax += f_load
-                    cf += load.ratio * f_load
-                _face_update(k, ax, cf, ch.mass[k], ch.inv_m[k], st, ch, wall, dt, inv_dt,
-                             torsion)
+                    cf += load.ratio * (f_load - damp0 * v0)
+                    if damp0 != 0.0:
+                        mk = ch.mass[0] + dt * damp0
+                        inv_mk = 1.0 / mk
+                if wall.fixed[k]:
+                    v[k] = 0.0
+                    vpsi[k] = 0.0
+                    fx[k] = -ax
+                    fp[k] = -cf
+                    continue
+                ov = min(wall.hi[k] + u[k], wall.lc) - max(wall.lo[k] + u[k], 0.0)
+                cap = 0.0
+                if ov > 0.0:
+                    cap = _weakened(wall.q_s, wall.q_k, wall.d_c, slip[k], stuck[k]) * ov
+                if cap > 0.0:
+                    fxs = -(ch.mass[k] * v[k] * inv_dt + ax)
+                    fps = -(ch.mass_psi[k] * vpsi[k] * inv_dt + cf)
+                    if math.hypot(fxs, fps) <= cap:
+                        fx[k] = fxs
+                        fp[k] = fps
+                        v[k] = 0.0
+                        vpsi[k] = 0.0
+                        stuck[k] = True
+                        slip[k] = 0.0
+                        continue
+                    fx[k], fp[k] = _slip_friction(fxs, fps, cap, mk, ch.mass_psi[k])
+                else:
+                    fx[k] = 0.0
+                    fp[k] = 0.0
+                stuck[k] = False
+                v[k] = (ch.mass[k] * v[k] + dt * (ax + fx[k])) * inv_mk
+                if torsion:
+                    vpsi[k] += dt * (cf + fp[k]) * ch.inv_mp[k]
+                if cap > 0.0:
+                    slip[k] += dt * math.sqrt(v[k] * v[k] + vpsi[k] * vpsi[k])
             for k in range(nf):
                 u[k] += dt * v[k]
                 if torsion:
