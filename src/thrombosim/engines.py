@@ -35,6 +35,11 @@ def import_optional(module: str, extra: str, hint: str = "") -> ModuleType:
         The thrombosim extra that installs it (``"fem"``, ``"cfd"``).
     hint : str, optional
         Anything else needed (system libraries).
+
+    Returns
+    -------
+    module
+        The imported module.
     """
     try:
         return importlib.import_module(module)
@@ -102,6 +107,11 @@ def run_logged(args: list[str], log_file: str | Path, timeout: float, tool: str,
         Working folder and environment of the process.
     fatal_markers : tuple of str
         Texts in the log that mean failure even with exit code 0 (case-insensitive).
+
+    Returns
+    -------
+    RunLog
+        Exit code (0), the log file and the tail of its output.
 
     Raises
     ------

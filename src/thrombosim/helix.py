@@ -404,6 +404,11 @@ def swirl_torque(geometry: HelixGeometry, flow_rate: float,
     correlation : SwirlCorrelation or None
         Default :func:`swirl_correlation`.
 
+    Returns
+    -------
+    float
+        Angular-momentum flux J of the swirl at the rib end [N m]; 0 without a rib or flow.
+
     Notes
     -----
     J = a h^b (2 pi R / P)^c Q^d, the angular-momentum flux of the swirl at the end of the

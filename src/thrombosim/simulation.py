@@ -15,6 +15,7 @@ import numba
 import numpy as np
 
 from thrombosim.case.casefile import Case
+from thrombosim.case.laws import LateralStress
 from thrombosim.case.units import to_unit
 from thrombosim.model.chain import ChainModel, build_chain
 from thrombosim.model.materials import PAPER_SPRING_WARNING, PAPER_TABLE, TABLE
@@ -192,7 +193,8 @@ def slice_fields(model: ChainModel, case: Case, out: SolverOutput) -> dict[str, 
     torque = shear_force * r
     strain = e / length
     sigma_y = 0.0
-    if case.clot.lateral_stress == "contact-pressure" and model.contact_pressure > 0:
+    if (LateralStress(case.clot.lateral_stress) is LateralStress.CONTACT_PRESSURE
+            and model.contact_pressure > 0):
         centre = case.clot.length - (np.arange(model.n_slices) + 0.5) * length
         inside = np.clip(np.minimum(centre + 0.5 * length + disp, model.contact_length)
                          - np.maximum(centre - 0.5 * length + disp, 0.0), 0.0, None) / length

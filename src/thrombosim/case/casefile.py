@@ -40,7 +40,12 @@ from thrombosim.case.fields import (
     spec_of,
     text,
 )
-from thrombosim.case.laws import CONTACT_MODELS, MATERIAL_LAWS
+from thrombosim.case.laws import (
+    CONTACT_MODELS,
+    MATERIAL_LAWS,
+    LateralStress,
+    ReducedSection,
+)
 from thrombosim.case.units import format_quantity, parse_quantity
 from thrombosim.errors import ParameterError
 
@@ -78,9 +83,9 @@ class ClotParameters:
     damping: float | None = quantity("N*s/m", None, "viscous damper per spring c", ge=0)
     damping_ratio: float | None = number(None, "damping ratio of the first axial mode "
                                          "(stiffness-proportional dampers)", ge=0, le=2)
-    section: str = choice("poisson", ("poisson", "incompressible"),
+    section: str = choice("poisson", tuple(m.value for m in ReducedSection),
                           "reduced section for stress: A0 (1 - nu eps)^2, or A0 / lambda")
-    lateral_stress: str = choice("zero", ("zero", "contact-pressure"),
+    lateral_stress: str = choice("zero", tuple(m.value for m in LateralStress),
                                  "sigma_y in Mohr's circle: 0, or -p inside the contact length")
 
 
@@ -253,6 +258,8 @@ class Case:
         Folder relative paths (the suction table) are resolved against.
     circuit : thrombosim.suction.Circuit or None
         The validated aspiration circuit of ``suction.profile = "circuit"`` (``[circuit]``).
+    suction_profile : tuple or None
+        The suction table read at load, ``(times [s], suction [Pa])`` (profile table).
     warnings : tuple of str
         Fields the case sets that the chosen solver does not use (found by
         :func:`validate_case`); not part of the case's identity.
@@ -269,6 +276,8 @@ class Case:
     base_dir: str | None = None
     circuit: Circuit | None = None
     warnings: tuple[str, ...] = dataclasses.field(default=(), compare=False)
+    suction_profile: tuple[tuple[float, ...], tuple[float, ...]] | None = dataclasses.field(
+        default=None, compare=False, repr=False)
 
     def to_dict(self, table_path: str | Path | None = None) -> dict[str, Any]:
         """The fully resolved case as a TOML-ready mapping in user units.
@@ -482,7 +491,9 @@ def validate_case(case: Case) -> Case:
         if suction.table is None:
             raise ParameterError("suction.table", None,
                                  "a CSV path (required by profile 'table')")
-        suction_table(case)  # read now: a bad file fails at load, before any run
+        # read once, now: a bad file fails at load, and the run uses what was checked
+        times, values = suction_table(case)
+        case = dataclasses.replace(case, suction_profile=(tuple(times), tuple(values)))
     if (suction.loaded_area == "catheter-lumen" and suction.catheter_inner_diameter is None
             and suction.profile != "circuit"):
         raise ParameterError("suction.catheter_inner_diameter", None,
@@ -990,8 +1001,4 @@ def _cell_number(cell: str) -> float | None:
     except ValueError:
         return None
 
-
-def field_names() -> list[str]:
-    """Every dotted case key (for completion and docs)."""
-    return [row[0] for row in case_reference()]
 

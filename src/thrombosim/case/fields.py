@@ -82,24 +82,86 @@ def _field(spec: FieldSpec, si_default: Any) -> Any:
 
 
 def quantity(unit: str, default: str | None, doc: str, **bounds: float) -> Any:
-    """A dimensional field, given as ``"3 mm"`` and stored in SI [base units]."""
+    """A dimensional field, given as ``"3 mm"`` and stored in SI [base units].
+
+    Parameters
+    ----------
+    unit : str
+        Unit the user sees (reference, messages), e.g. ``"mm"``.
+    default : str or None
+        Default as the user writes it (``"3 mm"``); ``None``: no default (optional field).
+    doc : str
+        One line for the reference.
+    **bounds : float
+        ``gt``, ``ge``, ``lt``, ``le`` in ``unit``.
+
+    Returns
+    -------
+    dataclasses.Field
+        The field, with its SI default [base units] and its :class:`FieldSpec`.
+    """
     spec = FieldSpec("quantity", unit, doc, default, **bounds)
     si = None if default is None else parse_quantity(default, unit, "default")
     return _field(spec, si)
 
 
 def number(default: float | None, doc: str, **bounds: float) -> Any:
-    """A dimensionless real field."""
+    """A dimensionless real field.
+
+    Parameters
+    ----------
+    default : float or None
+        Default value [-]; ``None``: no default.
+    doc : str
+        One line for the reference.
+    **bounds : float
+        ``gt``, ``ge``, ``lt``, ``le`` [-].
+
+    Returns
+    -------
+    dataclasses.Field
+        The field with its :class:`FieldSpec`.
+    """
     return _field(FieldSpec("number", "", doc, default, **bounds), default)
 
 
 def integer(default: int | None, doc: str, **bounds: float) -> Any:
-    """A whole-number field."""
+    """A whole-number field.
+
+    Parameters
+    ----------
+    default : int or None
+        Default value [-]; ``None``: no default.
+    doc : str
+        One line for the reference.
+    **bounds : float
+        ``gt``, ``ge``, ``lt``, ``le`` [-].
+
+    Returns
+    -------
+    dataclasses.Field
+        The field with its :class:`FieldSpec`.
+    """
     return _field(FieldSpec("integer", "", doc, default, **bounds), default)
 
 
 def choice(default: str | None, choices: Sequence[str], doc: str) -> Any:
-    """A field taking one of a few names."""
+    """A field taking one of a few names.
+
+    Parameters
+    ----------
+    default : str or None
+        Default name; ``None``: no default.
+    choices : sequence of str
+        The names allowed.
+    doc : str
+        One line for the reference.
+
+    Returns
+    -------
+    dataclasses.Field
+        The field with its :class:`FieldSpec`.
+    """
     return _field(FieldSpec("choice", "", doc, default, choices=tuple(choices)), default)
 
 
@@ -117,6 +179,20 @@ def array(unit: str, doc: str, **bounds: float) -> Any:
     """A list of values: quantity strings, or numbers with a sibling ``<name>_unit`` key.
 
     Stored as a tuple of SI floats [base units].
+
+    Parameters
+    ----------
+    unit : str
+        Unit of the values, e.g. ``"kPa"``.
+    doc : str
+        One line for the reference.
+    **bounds : float
+        ``gt``, ``ge``, ``lt``, ``le`` for every value, in ``unit``.
+
+    Returns
+    -------
+    dataclasses.Field
+        The field (no default) with its :class:`FieldSpec`.
     """
     return _field(FieldSpec("array", unit, doc, None, **bounds), None)
 
@@ -137,7 +213,24 @@ def _check_bounds(spec: FieldSpec, name: str, raw: Any, x_display: float) -> Non
 
 
 def parse_value(spec: FieldSpec, name: str, raw: Any, siblings: Mapping[str, Any]) -> Any:
-    """Parse and validate one raw value according to ``spec``; returns the SI value."""
+    """Parse and validate one raw value according to ``spec``; returns the SI value.
+
+    Parameters
+    ----------
+    spec : FieldSpec
+        The field's specification.
+    name : str
+        Dotted key of the value, for error messages (``"clot.length"``).
+    raw : object
+        The value as read (a quantity string, a number, a list, a bool).
+    siblings : mapping
+        The other raw values of the section (an array's ``<name>_unit`` key).
+
+    Returns
+    -------
+    object
+        The validated value, quantities in SI [base units].
+    """
     if spec.kind == "quantity":
         si = parse_quantity(raw, spec.unit or "dimensionless", name)
         _check_bounds(spec, name, raw, si_to(si, spec.unit) if spec.unit else si)
@@ -204,6 +297,11 @@ def build_section(cls: type, data: Mapping[str, Any] | None, path: str) -> Any:
         Raw values as read from TOML (strings with units, numbers, lists).
     path : str
         Dotted name of the section, for error messages (``"clot"``).
+
+    Returns
+    -------
+    object
+        The validated, frozen instance of ``cls`` (SI values).
 
     Raises
     ------
@@ -319,6 +417,20 @@ def replace_section(obj: Any, changes: Mapping[str, Any], path: str) -> Any:
     """A copy of the section ``obj`` with ``changes`` (user values) applied and validated.
 
     Unlike :func:`dataclasses.replace`, every changed value passes its field check.
+
+    Parameters
+    ----------
+    obj : dataclass instance
+        A section built with the field helpers of this module.
+    changes : mapping
+        Field name -> user value (``"3 mm"``, a number); ``None`` values are ignored.
+    path : str
+        Dotted name of the section, for error messages.
+
+    Returns
+    -------
+    object
+        A new instance of ``type(obj)``, every field validated (SI values).
     """
     data = section_to_dict(obj)
     data.update({k: v for k, v in changes.items() if v is not None})

@@ -11,6 +11,7 @@ This module imports nothing heavy: the case layer uses it at load time.
 
 from __future__ import annotations
 
+import enum
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, TypeVar
@@ -114,6 +115,20 @@ CONTACT_MODELS: dict[str, ContactModelSpec] = {
                          doc="the distal contact length held fixed"),
     )
 }
+
+
+class ReducedSection(str, enum.Enum):
+    """Cross-section on which the axial stress is computed (``clot.section``)."""
+
+    POISSON = "poisson"  #: A0 (1 - nu eps)^2, small-strain lateral contraction
+    INCOMPRESSIBLE = "incompressible"  #: A0 / (1 + eps), volume kept
+
+
+class LateralStress(str, enum.Enum):
+    """Normal stress sigma_y in Mohr's circle (``clot.lateral_stress``)."""
+
+    ZERO = "zero"  #: free lateral surface
+    CONTACT_PRESSURE = "contact-pressure"  #: minus the press-fit pressure in the contact
 
 
 def material_law_spec(name: str) -> MaterialLawSpec:

@@ -131,6 +131,22 @@ def poiseuille_inlet(centres: np.ndarray, areas: np.ndarray, radius: float,
 
     The inlet normal points out of the domain (-z), so the inflow flux is
     -sum(u . S_f); the profile is scaled so that it equals ``flow_rate`` exactly.
+
+    Parameters
+    ----------
+    centres : ndarray (n, 3)
+        Centres of the inlet faces [m].
+    areas : ndarray (n, 3)
+        Face area vectors, pointing out of the domain [m^2].
+    radius : float
+        Lumen radius R [m].
+    flow_rate : float
+        Volume flow Q [m^3/s].
+
+    Returns
+    -------
+    ndarray (n, 3)
+        Velocity of every inlet face [m/s] (axial component only).
     """
     r2 = centres[:, 0] ** 2 + centres[:, 1] ** 2
     shape = np.clip(1.0 - r2 / radius**2, 0.0, None)

@@ -16,7 +16,13 @@ above its tolerance:
   leaving the outlet equals the axial moment of the walls on the fluid), as a fraction of
   the torque at the rib end; flagged above :data:`MOMENT_BALANCE_TOLERANCE`;
 - the initial residuals of the last SIMPLE iteration; flagged above
-  :data:`RESIDUAL_TOLERANCE`.
+  :data:`RESIDUAL_TOLERANCE`;
+- the axial flow rate through every section against the inlet's (continuity); flagged
+  above :data:`FLOW_RATE_TOLERANCE`.
+
+``results.json`` holds them in ``checks`` (value, tolerance, ok for each) and the flags in
+``warnings``. The Reynolds number is refused above
+:data:`~thrombosim.cfd.options.LAMINAR_LIMIT` unless ``allow_high_reynolds``.
 
 An unconverged solver run raises :class:`~thrombosim.errors.ConvergenceError` unless
 ``allow_unconverged``, which marks the result (``"converged": false``,
@@ -428,7 +434,17 @@ def _read_case(geometry: HelixGeometry, setup: CfdSetup, mesh: TipMesh, run: Sol
 
 
 def write_outputs(result: TipCfdResult, folder: Path, figures: bool) -> None:
-    """Write ``results.json`` (strict JSON), ``along.csv``, ``swirl.csv`` and the figure."""
+    """Write ``results.json`` (strict JSON), ``along.csv``, ``swirl.csv`` and the figure.
+
+    Parameters
+    ----------
+    result : TipCfdResult
+        The run's results.
+    folder : Path
+        The (temporary) result folder.
+    figures : bool
+        Also write ``tip_cfd.png``.
+    """
     (folder / "results.json").write_text(dumps(result.summary) + "\n")
     p = result.profiles
     with open(folder / "along.csv", "w", newline="") as f:

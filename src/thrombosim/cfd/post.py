@@ -121,7 +121,25 @@ def read_cells(case_dir: Path) -> CellData:
 
 def section_profiles(cells: CellData, layer_edges: np.ndarray, density: float,
                      radius: float) -> SectionProfiles:
-    """Layer-averaged section integrals along the tip (see the module notes)."""
+    """Layer-averaged section integrals along the tip (see the module notes).
+
+    Parameters
+    ----------
+    cells : CellData
+        Cell-centre fields of the final iteration.
+    layer_edges : ndarray
+        Axial edges of the mesh layers [m].
+    density : float
+        Blood density [kg/m^3] (OpenFOAM's pressure is kinematic).
+    radius : float
+        Lumen radius R, for the swirl number [m].
+
+    Returns
+    -------
+    SectionProfiles
+        One value per layer: area [m^2], flow rate [m^3/s], pressure [Pa], angular
+        momentum flux J [N m] and swirl number [-].
+    """
     z = cells.centres[:, 2]
     k = np.clip(np.searchsorted(layer_edges, z) - 1, 0, len(layer_edges) - 2)
     dz = np.diff(layer_edges)
@@ -149,6 +167,24 @@ def swirl_profile(cells: CellData, z_plane: float, layer_edges: np.ndarray, radi
 
     Returns ``{"r": [m], "u_theta": [m/s], "u_z": [m/s]}``, volume-weighted averages in
     ``bins`` equal rings (empty rings are NaN).
+
+    Parameters
+    ----------
+    cells : CellData
+        Cell-centre fields of the final iteration.
+    z_plane : float
+        Axial position of the section [m].
+    layer_edges : ndarray
+        Axial edges of the mesh layers [m].
+    radius : float
+        Lumen radius R, the outer edge of the rings [m].
+    bins : int
+        Number of rings.
+
+    Returns
+    -------
+    dict of ndarray
+        ``r`` ring centres [m], ``u_theta`` and ``u_z`` [m/s].
     """
     k = int(np.clip(np.searchsorted(layer_edges, z_plane) - 1, 0, len(layer_edges) - 2))
     z = cells.centres[:, 2]
@@ -180,11 +216,41 @@ def wall_loads(case_dir: Path) -> WallLoads:
 
 
 def patch_pressure(case_dir: Path, patch: str, density: float) -> float:
-    """Area-average pressure of ``inlet`` or ``outlet`` at the last iteration [Pa]."""
+    """Area-average pressure of ``inlet`` or ``outlet`` at the last iteration [Pa].
+
+    Parameters
+    ----------
+    case_dir : Path
+        OpenFOAM case folder (with ``postProcessing``).
+    patch : str
+        ``"inlet"`` or ``"outlet"``.
+    density : float
+        Blood density [kg/m^3], to turn the kinematic pressure into Pa.
+
+    Returns
+    -------
+    float
+        Area-average pressure of the patch [Pa].
+    """
     p = read_dat(case_dir / "postProcessing" / f"p_{patch}" / "0" / "surfaceFieldValue.dat")
     return float(p[-1, 1]) * density
 
 
 def hagen_poiseuille_gradient(viscosity: float, flow_rate: float, radius: float) -> float:
-    """Fully developed pressure gradient of a tube, 8 mu Q / (pi R^4) [Pa/m]."""
+    """Fully developed pressure gradient of a tube, 8 mu Q / (pi R^4) [Pa/m].
+
+    Parameters
+    ----------
+    viscosity : float
+        Dynamic viscosity mu [Pa s].
+    flow_rate : float
+        Volume flow Q [m^3/s].
+    radius : float
+        Tube radius R [m].
+
+    Returns
+    -------
+    float
+        Pressure gradient magnitude -dp/dz [Pa/m].
+    """
     return 8.0 * viscosity * flow_rate / (math.pi * radius**4)

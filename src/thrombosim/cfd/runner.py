@@ -56,6 +56,8 @@ class SolverRun:
         ``"torque"``, ``"residuals"`` or ``"max-iterations"``.
     runtime : float
         Wall-clock time of the solver [s].
+    residuals : dict of float
+        OpenFOAM's normalised initial residual of each field in the last iteration [-].
     """
 
     iterations: int
@@ -144,6 +146,15 @@ def gmsh_to_foam(msh: Path, case_dir: Path, timeout: float = 300.0) -> None:
     """Convert an MSH 2.2 mesh into ``case_dir/constant/polyMesh``.
 
     gmshToFoam crashes on a wrong path instead of saying so, hence the check.
+
+    Parameters
+    ----------
+    msh : Path
+        Mesh file in MSH 2.2 format.
+    case_dir : Path
+        OpenFOAM case folder.
+    timeout : float
+        Wall-clock limit of gmshToFoam [s].
     """
     msh = Path(msh).resolve()
     if not msh.is_file():
@@ -213,6 +224,25 @@ def torque_converged(history: dict[str, np.ndarray], window: int, tolerance: flo
     criterion on the spread alone would run to ``max_iterations``. The moment's magnitude
     is taken at least ``moment_floor`` [N m] so that a straight tube (moment ~ 0) can
     converge.
+
+    Parameters
+    ----------
+    history : dict of ndarray
+        Monitor histories: ``iteration``, ``moment_z`` [N m], ``force_z`` [N] and
+        ``p_inlet`` [m^2/s^2] (kinematic).
+    window : int
+        Iterations per averaging window.
+    tolerance : float
+        Largest relative change of a monitor's mean between the last two windows [-].
+    moment_floor : float
+        Smallest magnitude used for the moment [N m].
+    oscillation : float
+        Largest relative spread of a monitor over the last window [-].
+
+    Returns
+    -------
+    bool
+        True once every monitor has settled.
     """
     if not history or len(history["iteration"]) < 2 * window:
         return False
@@ -250,6 +280,11 @@ def run_simple(case_dir: Path, setup: CfdSetup, moment_scale: float,
         Reference moment rho Q U R [N m]; 1 % of it is the floor of the moment criterion.
     poll : float
         Seconds between looks at the monitors.
+
+    Returns
+    -------
+    SolverRun
+        Iterations, convergence and its reason, run time [s] and the final residuals.
 
     Raises
     ------

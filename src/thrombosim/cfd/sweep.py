@@ -136,6 +136,11 @@ def sweep_points(base: HelixGeometry, setup: CfdSetup, heights: Sequence[float],
     flows : sequence of float
         Flow rates [m^3/s].
 
+    Returns
+    -------
+    list of (HelixGeometry, CfdSetup)
+        One validated pair per grid point, heights varying slowest and flows fastest.
+
     Raises
     ------
     ParameterError
@@ -176,7 +181,17 @@ def _format(value: Any) -> str:
 
 
 def write_csv(path: Path, columns: Sequence[str], rows: list[dict[str, Any]]) -> None:
-    """Write rows as CSV: floats with 9 significant digits, undefined values empty."""
+    """Write rows as CSV: floats with 9 significant digits, undefined values empty.
+
+    Parameters
+    ----------
+    path : Path
+        File to write.
+    columns : sequence of str
+        Column names, in order; keys of ``rows``.
+    rows : list of dict
+        One mapping per row; a missing or ``None`` value is written empty.
+    """
     with open(path, "w", newline="", encoding="utf-8") as f:
         w = csv.DictWriter(f, fieldnames=list(columns))
         w.writeheader()

@@ -19,6 +19,7 @@ import logging
 import math
 from dataclasses import replace
 
+from thrombosim.case.laws import ReducedSection
 from thrombosim.errors import ParameterError
 from thrombosim.fem.mesh import MeshGeometry
 from thrombosim.fem.model import (
@@ -240,7 +241,7 @@ def like_for_like_case(case, setup: FemSetup, slices: int | None = None):
 
     materials = chain_materials(case, setup)
     n = slices or _slices_on_contact(case.clot.length, case.contact.length, 40)
-    clot = replace(case.clot, slices=n, section="incompressible")
+    clot = replace(case.clot, slices=n, section=ReducedSection.INCOMPRESSIBLE.value)
     # a fresh bonded contact: the press-fit / resistive-force fields do not apply to it
     contact = ContactParameters(model="bonded", length=case.contact.length)
     solver = replace(case.solver, method="quasi-static")

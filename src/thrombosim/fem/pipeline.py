@@ -84,6 +84,11 @@ def free_zone_mask(mesh: TetMesh, model: FemModel, elements: np.ndarray,
     margin : float, optional
         Distance from the end of the held length [m]; default one clot radius (end
         effects of the bonded edge decay over about a radius, Saint-Venant).
+
+    Returns
+    -------
+    ndarray of bool
+        One flag per entry of ``elements``.
     """
     if margin is None:
         margin = 0.5 * model.geometry.clot_diameter
@@ -98,6 +103,19 @@ def axis_profile(mesh: TetMesh, history: ClotHistory, model: FemModel, index: in
 
     Elements whose centroid lies within 0.35 r of the axis are grouped in axial slabs of
     about one element size.
+
+    Parameters
+    ----------
+    mesh : TetMesh
+        The mesh [m].
+    history : ClotHistory
+        Results at the output times.
+    model : FemModel
+        The model (clot length and radius).
+    index : int
+        Output time index (default: last).
+    bins : int, optional
+        Number of slabs; default one per half clot radius, at least 10.
 
     Returns
     -------
@@ -121,7 +139,30 @@ def axis_profile(mesh: TetMesh, history: ClotHistory, model: FemModel, index: in
 
 def summarize(model: FemModel, mesh: TetMesh, history: ClotHistory, setup: FemSetup,
               timings: dict[str, float], mesh_check: dict) -> dict:
-    """Scalar results of a run (JSON-ready; units in the keys)."""
+    """Scalar results of a run (JSON-ready; units in the keys).
+
+    Parameters
+    ----------
+    model : FemModel
+        The model that was solved.
+    mesh : TetMesh
+        The mesh [m].
+    history : ClotHistory
+        Results at the output times.
+    setup : FemSetup
+        Mesh, material and solver settings.
+    timings : dict of float
+        ``mesh`` and ``ccx`` wall-clock times [s], ``increments`` (count).
+    mesh_check : dict
+        ``min_ratio`` (smallest Jacobian ratio [-]) and ``straightened`` (count) of the
+        mesh check.
+
+    Returns
+    -------
+    dict
+        Set-up, mesh size, timings [s] and the scalar results (elongation [mm], stresses
+        [kPa], forces [N]; units in the keys), strict-JSON ready.
+    """
     free = free_zone_mask(mesh, model, history.elements)
     vm = history.element_von_mises
     prof = axis_profile(mesh, history, model)

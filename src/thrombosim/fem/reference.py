@@ -20,7 +20,22 @@ REFERENCE_DIR = Path(__file__).resolve().parent.parent / "data" / "fem_reference
 
 
 def paper_case(length: str = "10 mm", contact_length: str = "6 mm", pressure: str = "30 kPa"):
-    """The paper's clot as a self-contained case (independent of the presets)."""
+    """The paper's clot as a self-contained case (independent of the presets).
+
+    Parameters
+    ----------
+    length : str
+        Clot length, e.g. ``"10 mm"``.
+    contact_length : str
+        Bonded distal length, e.g. ``"6 mm"``.
+    pressure : str
+        Peak suction, e.g. ``"30 kPa"``.
+
+    Returns
+    -------
+    Case
+        The validated case (Mooney-Rivlin clot, bonded contact, quasi-static ramp).
+    """
     from thrombosim.case.casefile import case_from_dict
 
     return case_from_dict({
@@ -38,6 +53,15 @@ def bonded_convergence(length: str = "10 mm", levels: tuple[str, ...] = ("coarse
                                                                           "fine"),
                        threads: int = 2) -> dict:
     """Bonded FEM at several mesh levels and the chain, on :func:`paper_case`.
+
+    Parameters
+    ----------
+    length : str
+        Clot length, e.g. ``"10 mm"``.
+    levels : tuple of str
+        Mesh levels to run (``coarse``, ``medium``, ``fine``).
+    threads : int
+        Threads of gmsh and CalculiX.
 
     Returns
     -------
@@ -93,6 +117,23 @@ def contact_slide(out_dir: Path, length: str = "10 mm", mesh: str = "coarse",
     Writes the full result folder of :func:`~thrombosim.fem.pipeline.run_fem` (without
     the bulky ccx/ files and VTU) and the comparison with the chain's Lame resistive
     force into ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : Path
+        Result folder to write (replaced if it exists).
+    length : str
+        Clot length, e.g. ``"10 mm"``.
+    mesh : str
+        Mesh level (``coarse``, ``medium``, ``fine``).
+    threads : int
+        Threads of gmsh and CalculiX.
+
+    Returns
+    -------
+    dict
+        The comparison of :func:`thrombosim.fem.compare.compare_run` (sliding force [N]
+        against the chain's Lame resistive force).
     """
     from thrombosim.case.casefile import with_overrides
     from thrombosim.fem.compare import compare_run, write_comparison

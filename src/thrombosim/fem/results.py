@@ -107,7 +107,22 @@ def read_dat(path: str | Path) -> list[DatBlock]:
 
 
 def select(blocks: list[DatBlock], quantity: str, set_name: str) -> list[DatBlock]:
-    """Blocks of one quantity and set, in time order."""
+    """Blocks of one quantity and set, in time order.
+
+    Parameters
+    ----------
+    blocks : list of DatBlock
+        Blocks read from a ``.dat`` file.
+    quantity : str
+        Printed quantity (``"displacements"``, ``"stresses"``, ...).
+    set_name : str
+        Node or element set (case-insensitive).
+
+    Returns
+    -------
+    list of DatBlock
+        The matching blocks, sorted by step time.
+    """
     out = [b for b in blocks if b.quantity == quantity and b.set_name == set_name.upper()]
     return sorted(out, key=lambda b: b.time)
 
@@ -243,6 +258,11 @@ def write_vtu(path: str | Path, mesh: TetMesh, history: ClotHistory, index: int 
         Results.
     index : int
         Output time index (default: last).
+
+    Returns
+    -------
+    Path
+        The file written.
     """
     meshio = import_optional("meshio", "fem", hint="for the VTU output")
     cells = mesh.elements[history.elements]

@@ -240,6 +240,12 @@ def chain_eigenvalues(k: np.ndarray, mass: np.ndarray, keep: np.ndarray,
         Only the eigenvalue of this index (``-1``: the largest, ``1``: the first
         non-rigid of a free chain).
 
+    Returns
+    -------
+    ndarray
+        The eigenvalues omega^2 of the moving faces, ascending [rad^2/s^2] (one value with
+        ``which``; empty when no face moves).
+
     Notes
     -----
     The symmetric scaling M^-1/2 K M^-1/2 of a chain is tridiagonal, so LAPACK's
@@ -366,6 +372,20 @@ def equal_mass_fixed_free_frequencies(k: float, m: float, n: int) -> np.ndarray:
     """omega_j = 2 sqrt(k/m) sin((2j - 1) pi / (2 (2N + 1))) of N equal masses [rad/s].
 
     The paper's equal-mass chain (N masses m, N springs k, fixed at one end).
+
+    Parameters
+    ----------
+    k : float
+        Stiffness of one spring [N/m].
+    m : float
+        Mass of one mass [kg].
+    n : int
+        Number of masses N.
+
+    Returns
+    -------
+    ndarray (N,)
+        Natural angular frequencies, ascending [rad/s].
     """
     j = np.arange(1, n + 1)
     return 2.0 * math.sqrt(k / m) * np.sin((2 * j - 1) * math.pi / (2 * (2 * n + 1)))
@@ -375,6 +395,20 @@ def lumped_fixed_free_frequencies(k: float, m: float, n: int) -> np.ndarray:
     """omega_j = 2 sqrt(k/m) sin((2j - 1) pi / (4N)) of the lumped-mass chain [rad/s].
 
     N slices of stiffness k and mass m, half a slice mass on the free end face.
+
+    Parameters
+    ----------
+    k : float
+        Stiffness of one slice [N/m].
+    m : float
+        Mass of one slice [kg].
+    n : int
+        Number of slices N.
+
+    Returns
+    -------
+    ndarray (N,)
+        Natural angular frequencies, ascending [rad/s].
     """
     j = np.arange(1, n + 1)
     return 2.0 * math.sqrt(k / m) * np.sin((2 * j - 1) * math.pi / (4 * n))

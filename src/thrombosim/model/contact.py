@@ -64,13 +64,45 @@ def press_fit_pressure(interference: float, diameter: float, outer_diameter: flo
 
 
 def friction_per_length(pressure: float, diameter: float, coefficient: float) -> float:
-    """Friction force per unit contact length, mu p pi d [N/m]."""
+    """Friction force per unit contact length, mu p pi d [N/m].
+
+    Parameters
+    ----------
+    pressure : float
+        Contact pressure p [Pa].
+    diameter : float
+        Clot diameter d [m].
+    coefficient : float
+        Friction coefficient mu [-].
+
+    Returns
+    -------
+    float
+        Friction capacity per unit contact length [N/m].
+    """
     return coefficient * pressure * math.pi * diameter
 
 
 def resistive_force(pressure: float, diameter: float, coefficient: float,
                     contact_length: float) -> float:
-    """Static resistive force of the press fit, mu p pi d L_c [N]."""
+    """Static resistive force of the press fit, mu p pi d L_c [N].
+
+    Parameters
+    ----------
+    pressure : float
+        Contact pressure p [Pa].
+    diameter : float
+        Clot diameter d [m].
+    coefficient : float
+        Friction coefficient mu [-].
+    contact_length : float
+        Contact length L_c [m].
+
+    Returns
+    -------
+    float
+        Static resistive force [N].
+    """
     return friction_per_length(pressure, diameter, coefficient) * contact_length
 
 
@@ -147,5 +179,10 @@ def wall_of(contact: Any, clot: Any, s_face: np.ndarray, e_distal: float) -> Wal
         Distance of each face from the distal face [m].
     e_distal : float
         Small-strain modulus of the distal slice [Pa] (Lame's inner modulus by default).
+
+    Returns
+    -------
+    Wall
+        The faces held and the friction capacities per unit length [N/m].
     """
     return WALL_BUILDERS[contact.model](contact, clot, np.asarray(s_face), e_distal)

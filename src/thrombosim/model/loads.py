@@ -54,17 +54,7 @@ def pressure_table(case: Case, circuit=None) -> tuple[np.ndarray, np.ndarray]:
     elif s.profile == "ramp":
         t, p = [0.0, s.rise_time, max(dur, s.rise_time) + 1.0], [0.0, s.pressure, s.pressure]
     else:
-        t, p = suction_table(case)
+        t, p = case.suction_profile if case.suction_profile is not None else suction_table(case)
         if t[0] > 0:
             t, p = [0.0, *t], [0.0, *p]
     return np.asarray(t, dtype=float), np.asarray(p, dtype=float)
-
-
-def suction_pressure(times: np.ndarray, table: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-    """Suction pressure magnitude at ``times`` [Pa] from a profile table."""
-    return np.interp(times, table[0], table[1])
-
-
-def face_torque(force: np.ndarray, torsion_ratio: float, radius: float) -> np.ndarray:
-    """Torque of a helical tip on the clot face, T = ratio F r [N m]."""
-    return torsion_ratio * np.asarray(force) * radius

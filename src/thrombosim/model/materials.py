@@ -87,6 +87,13 @@ def spring_force(e, length, area, kind, p0, p1, xs, ys, row, n):  # pragma: no c
     xs, ys, row, n
         2-D arrays of table abscissae and ordinates, the row of this law and its length
         (kinds 1 and 4).
+
+    Returns
+    -------
+    force : float
+        Axial force of the spring [N].
+    tangent : float
+        Tangent stiffness dF/de [N/m].
     """
     if kind == LINEAR:
         return area * p0 * e / length, area * p0 / length
@@ -146,7 +153,24 @@ class MaterialLaw:
 
     def force(self, elongation: np.ndarray, length: float, area: float
               ) -> tuple[np.ndarray, np.ndarray]:
-        """Axial force [N] and tangent [N/m] for spring elongations [m]."""
+        """Axial force [N] and tangent [N/m] for spring elongations [m].
+
+        Parameters
+        ----------
+        elongation : ndarray
+            Spring elongations e [m] (any shape).
+        length : float
+            Undeformed slice length [m].
+        area : float
+            Undeformed section A0 [m^2].
+
+        Returns
+        -------
+        force : ndarray
+            Axial force [N], the shape of ``elongation``.
+        tangent : ndarray
+            Tangent stiffness dF/de [N/m].
+        """
         e = np.ascontiguousarray(elongation, dtype=float)
         f, k = _forces_vec(e.reshape(-1), length, area, self.kind, self.p0, self.p1,
                            self._tx, self._ty, self.table_x.size)
@@ -170,6 +194,20 @@ class MaterialLaw:
 
         Integrates the force law exactly: closed forms for linear and Mooney-Rivlin,
         exact piecewise-linear integration for tables.
+
+        Parameters
+        ----------
+        elongation : ndarray
+            Spring elongations e [m] (any shape).
+        length : float
+            Undeformed slice length [m].
+        area : float
+            Undeformed section A0 [m^2].
+
+        Returns
+        -------
+        ndarray
+            Strain energy of each spring [J], the shape of ``elongation``.
         """
         e = np.asarray(elongation, dtype=float)
         if self.kind == LINEAR:
@@ -187,7 +225,22 @@ class MaterialLaw:
 
     def max_tangent(self, length: float, area: float, strain_range: tuple[float, float]
                     = (-0.3, 1.0)) -> float:
-        """Largest tangent stiffness [N/m] over a strain range (for stability limits)."""
+        """Largest tangent stiffness [N/m] over a strain range (for stability limits).
+
+        Parameters
+        ----------
+        length : float
+            Undeformed slice length [m].
+        area : float
+            Undeformed section A0 [m^2].
+        strain_range : tuple of float
+            Smallest and largest engineering strain considered [-] (tables: their whole range).
+
+        Returns
+        -------
+        float
+            Largest absolute tangent stiffness [N/m].
+        """
         if self.kind in (TABLE, PAPER_TABLE):
             slopes = np.diff(self.table_y) / np.diff(self.table_x)
             k = float(np.max(np.abs(slopes)))

@@ -53,6 +53,12 @@ def assess_fragmentation(time: np.ndarray, von_mises: np.ndarray, strain: np.nda
         Fragmentation stress [Pa].
     strain_limit : float, optional
         Fragmentation strain [-].
+
+    Returns
+    -------
+    FragmentationAssessment
+        Whether and when (time [s], slice) a limit was first reached, the criterion, and the
+        safety factor stress_limit / peak von Mises stress [-].
     """
     peak = float(np.max(von_mises)) if von_mises.size else 0.0
     safety = stress_limit / peak if peak > 0 else float("inf")

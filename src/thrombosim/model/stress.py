@@ -15,6 +15,8 @@ import math
 import numba
 import numpy as np
 
+from thrombosim.case.laws import ReducedSection
+
 _JIT = {"cache": True, "error_model": "numpy"}
 
 
@@ -90,14 +92,14 @@ def _flat(*arrays):
 
 
 def reduced_area(area: float, strain: np.ndarray, poisson_ratio: float,
-                 mode: str = "poisson") -> np.ndarray:
+                 mode: str = ReducedSection.POISSON) -> np.ndarray:
     """Section narrowed by lateral contraction [m^2].
 
     ``poisson``: A0 (1 - nu eps)^2 (small strain); ``incompressible``: A0 / (1 + eps).
     """
     shape, (eps,) = _flat(strain)
-    return _map_area(float(area), eps, float(poisson_ratio), mode == "incompressible"
-                     ).reshape(shape)
+    incompressible = ReducedSection(mode) is ReducedSection.INCOMPRESSIBLE
+    return _map_area(float(area), eps, float(poisson_ratio), incompressible).reshape(shape)
 
 
 def axial_stress(force: np.ndarray, area: np.ndarray) -> np.ndarray:
@@ -172,7 +174,7 @@ def _fused(force, torque, strain, sigma_y, area, diameter, nu, incompressible
 
 
 def slice_stresses(force: np.ndarray, torque: np.ndarray, strain: np.ndarray, area: float,
-                   diameter: float, poisson_ratio: float, mode: str = "poisson",
+                   diameter: float, poisson_ratio: float, mode: str = ReducedSection.POISSON,
                    sigma_y: np.ndarray | float = 0.0) -> dict[str, np.ndarray]:
     """Every stress of Table 1 for slices with given force [N], torque [N m], strain.
 
@@ -183,5 +185,5 @@ def slice_stresses(force: np.ndarray, torque: np.ndarray, strain: np.ndarray, ar
     sy = np.asarray(sigma_y, dtype=float)
     sy = sy.reshape(1) if sy.size == 1 else _flat(sy, np.empty(shape))[1][0]
     out = _fused(f, t, e, sy, float(area), float(diameter), float(poisson_ratio),
-                 mode == "incompressible")
+                 ReducedSection(mode) is ReducedSection.INCOMPRESSIBLE)
     return {n: out[j].reshape(shape) for j, n in enumerate(STRESS_FIELDS)}
