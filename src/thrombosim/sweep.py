@@ -30,6 +30,16 @@ def run_sweep(base: Case, variants: Mapping[str, Mapping[str, Any]],
               progress: Callable[[float], None] | None = None) -> dict[str, dict]:
     """Simulate ``base`` with each labelled set of dotted-key overrides.
 
+    Parameters
+    ----------
+    base : Case
+        The validated case every variant starts from.
+    variants : mapping
+        Label -> dotted-key overrides (``{"suction.helix": "helix-3"}``), validated as
+        ``--set``.
+    progress : callable, optional
+        Called with the fraction done [-] after each variant.
+
     Returns
     -------
     dict
@@ -57,6 +67,13 @@ def figure13(presets: Sequence[str] = ("paper-10mm", "paper-30mm"),
         Tip presets (:data:`thrombosim.helix.HELIX_PRESETS`).
     overrides : mapping, optional
         Applied to every case first (e.g. a shorter ``solver.duration`` for a quick run).
+
+    Returns
+    -------
+    list of dict
+        One row per preset and tip, keys :data:`FIGURE13_COLUMNS`: the torsion ratio
+        T / (F r_clot) [-], peak stresses [kPa], elongation [mm], slip-onset force [N],
+        peak torque [N mm].
     """
     rows = []
     total = len(presets) * len(helices)
@@ -76,6 +93,20 @@ def write_figure13(rows: list[dict], outdir: str | Path, overwrite: bool = False
     """``figure13.csv`` and ``figure13.png`` (grouped bars) into ``outdir``, atomically.
 
     The policy of :mod:`thrombosim.output.policy` applies (command ``fig13``).
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows of :func:`figure13`.
+    outdir : str or Path
+        Result folder (command ``fig13``).
+    overwrite : bool
+        Replace a previous ``fig13`` result at ``outdir``.
+
+    Returns
+    -------
+    Path
+        The result folder.
     """
     from thrombosim.output.policy import atomic_output_dir
 
@@ -90,7 +121,22 @@ def write_figure13(rows: list[dict], outdir: str | Path, overwrite: bool = False
 
 
 def plot_figure13(rows: list[dict], path: str | Path | None = None, ax=None):
-    """Grouped bar chart: max von Mises stress [kPa] per helix, one bar per preset."""
+    """Grouped bar chart: max von Mises stress [kPa] per helix, one bar per preset.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows of :func:`figure13`.
+    path : str or Path, optional
+        PNG file to write (only when the figure is made here, ``ax`` not given).
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw into; default a new figure.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        The axes drawn into.
+    """
     import matplotlib
 
     matplotlib.use("Agg", force=False)

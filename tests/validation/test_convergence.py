@@ -40,8 +40,11 @@ def test_material_law_converges_in_n_to_the_continuum():
         e, exact = _partial_slip(n)
         errs.append(abs(e - exact) / exact)
     rates = [math.log2(a / b) for a, b in zip(errs, errs[1:], strict=False)]
-    assert np.median(rates) > 0.9  # at least first order (the contact edge cuts a slice)
-    assert errs[-1] < 5e-4
+    # measured rates 3.19, 1.94, 1.29, 1.85, 2.61 (median 1.94; the contact edge cutting a
+    # slice makes them uneven) and 9.9e-6 at N = 160: asserted with a margin below those
+    assert np.median(rates) > 1.5
+    assert min(rates) > 1.1
+    assert errs[-1] < 2e-5
 
 
 def test_paper_spring_does_not_converge():

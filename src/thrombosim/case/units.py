@@ -111,7 +111,22 @@ def si_to(value: float, unit: str) -> float:
 
 
 def format_quantity(value: float, unit: str, digits: int = 6) -> str:
-    """Write an SI value as a user string in ``unit``, e.g. ``"3 mm"``."""
+    """Write an SI value as a user string in ``unit``, e.g. ``"3 mm"``.
+
+    Parameters
+    ----------
+    value : float
+        Value in SI [base units].
+    unit : str
+        Unit to write it in (``"mm"``, ``"kPa"``; ``""`` for a number).
+    digits : int
+        Significant digits.
+
+    Returns
+    -------
+    str
+        ``"<value> <unit>"``, e.g. ``"3 mm"``.
+    """
     x = si_to(value, unit)
     text = f"{x:.{digits}g}"
     return f"{text} {unit}" if unit not in ("", "1") else text

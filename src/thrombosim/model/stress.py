@@ -96,6 +96,22 @@ def reduced_area(area: float, strain: np.ndarray, poisson_ratio: float,
     """Section narrowed by lateral contraction [m^2].
 
     ``poisson``: A0 (1 - nu eps)^2 (small strain); ``incompressible``: A0 / (1 + eps).
+
+    Parameters
+    ----------
+    area : float
+        Undeformed section A0 [m^2].
+    strain : ndarray
+        Engineering axial strain eps [-] (any shape).
+    poisson_ratio : float
+        Poisson ratio nu [-] (``poisson`` mode).
+    mode : str
+        ``poisson`` or ``incompressible`` (``clot.section``).
+
+    Returns
+    -------
+    ndarray
+        Reduced section A [m^2], the shape of ``strain``.
     """
     shape, (eps,) = _flat(strain)
     incompressible = ReducedSection(mode) is ReducedSection.INCOMPRESSIBLE
@@ -116,6 +132,15 @@ def torsional_shear(torque: np.ndarray, diameter: np.ndarray) -> np.ndarray:
 def mohr_circle(sigma_x: np.ndarray, sigma_y: np.ndarray, tau_xy: np.ndarray
                 ) -> dict[str, np.ndarray]:
     """Mohr's circle of a plane stress state [Pa].
+
+    Parameters
+    ----------
+    sigma_x : ndarray
+        Axial normal stress [Pa].
+    sigma_y : ndarray
+        Lateral normal stress [Pa] (broadcast with ``sigma_x``).
+    tau_xy : ndarray
+        Shear stress [Pa].
 
     Returns
     -------
@@ -180,6 +205,31 @@ def slice_stresses(force: np.ndarray, torque: np.ndarray, strain: np.ndarray, ar
 
     The torsional shear is taken at the surface of the reduced section, diameter
     ``d sqrt(A / A0)``. Returns the arrays named in :data:`STRESS_FIELDS`.
+
+    Parameters
+    ----------
+    force : ndarray
+        Axial force of each slice [N].
+    torque : ndarray
+        Torque of each slice [N m] (the shape of ``force``).
+    strain : ndarray
+        Engineering axial strain [-] (the shape of ``force``).
+    area : float
+        Undeformed section A0 [m^2].
+    diameter : float
+        Undeformed clot diameter d [m].
+    poisson_ratio : float
+        Poisson ratio nu [-].
+    mode : str
+        Reduced section: ``poisson`` or ``incompressible`` (``clot.section``).
+    sigma_y : ndarray or float
+        Lateral normal stress of Mohr's circle [Pa] (0: free surface).
+
+    Returns
+    -------
+    dict of ndarray
+        The stresses named in :data:`STRESS_FIELDS` [Pa] (the reduced area [m^2]), the
+        shape of ``force``.
     """
     shape, (f, t, e) = _flat(force, torque, strain)
     sy = np.asarray(sigma_y, dtype=float)

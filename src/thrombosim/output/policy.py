@@ -85,6 +85,11 @@ def check_output_dir(path: str | Path, command: str, overwrite: bool = False,
     inputs : iterable of path
         Files the run reads (case file, tables): no folder holding one is replaced.
 
+    Returns
+    -------
+    Path
+        The absolute target folder (not created).
+
     Raises
     ------
     OutputPathError
@@ -146,6 +151,22 @@ def atomic_output_dir(path: str | Path, command: str, overwrite: bool = False,
     also check it before computing). On success the marker is written, the user's umask is
     applied and a previous result of the same command is replaced; on any error the
     temporary folder is removed and ``path`` is untouched.
+
+    Parameters
+    ----------
+    path : str or Path
+        The results folder the user asked for.
+    command : str
+        The command writing it (``"run"``, ``"fem"``, ...), recorded in the marker.
+    overwrite : bool
+        Replace a previous result of the same command.
+    inputs : iterable of path
+        Files the run reads (case file, tables): no folder holding one is replaced.
+
+    Returns
+    -------
+    Path
+        (yields) The temporary folder to write into, beside ``path``.
     """
     target = check_output_dir(path, command, overwrite, inputs)
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -176,6 +197,20 @@ def check_output_file(path: str | Path, overwrite: bool = False,
 
     An existing file is replaced only with ``overwrite``; a folder, an input of the run or
     an unwritable location is refused (:class:`~thrombosim.errors.OutputPathError`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file the user asked for.
+    overwrite : bool
+        Replace an existing file.
+    inputs : iterable of path
+        Files the run reads: none of them is overwritten.
+
+    Returns
+    -------
+    Path
+        The absolute target file (not created).
     """
     target = Path(path).expanduser().absolute()
     real = os.path.realpath(target)
@@ -200,7 +235,22 @@ def check_output_file(path: str | Path, overwrite: bool = False,
 @contextmanager
 def atomic_output_file(path: str | Path, overwrite: bool = False,
                        inputs: Iterable[str | Path] = ()) -> Iterator[Path]:
-    """Yield a temporary file name that is renamed to ``path`` if the block succeeds."""
+    """Yield a temporary file name that is renamed to ``path`` if the block succeeds.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file the user asked for.
+    overwrite : bool
+        Replace an existing file.
+    inputs : iterable of path
+        Files the run reads: none of them is overwritten.
+
+    Returns
+    -------
+    Path
+        (yields) The temporary file to write, beside ``path``.
+    """
     target = check_output_file(path, overwrite, inputs)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)

@@ -421,6 +421,11 @@ def make_circuit(source: str | Source = "penumbra-pump",
     tip, blood : optional
         Defaults: :class:`Tip` (face = catheter lumen, sealed when corked) and
         :class:`Blood`.
+
+    Returns
+    -------
+    Circuit
+        The validated circuit (SI element parameters).
     """
     src = source_preset(source) if isinstance(source, str) else source
     cat = line_preset(catheter) if isinstance(catheter, str) else catheter

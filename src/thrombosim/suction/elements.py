@@ -64,6 +64,20 @@ def fluid_inertance(length: float, diameter: float, density: float) -> float:
 
     The Poiseuille (parabolic) profile has 4/3 of this value; the plug value is the
     usual lumped choice for starting flows, where the profile is still flat.
+
+    Parameters
+    ----------
+    length : float
+        Line length L [m].
+    diameter : float
+        Inner diameter D [m].
+    density : float
+        Blood density rho [kg/m^3].
+
+    Returns
+    -------
+    float
+        Inertance I [kg/m^4] (Pa per m^3/s^2).
     """
     return density * length / (0.25 * math.pi * diameter**2)
 
