@@ -28,7 +28,17 @@ def add_case_arguments(p: argparse.ArgumentParser) -> None:
 
 def add_output_arguments(p: argparse.ArgumentParser, default: str | None = None,
                          what: str = "folder for the results") -> None:
-    """``-o/--output`` and ``--overwrite`` with the shared output policy."""
+    """``-o/--output`` and ``--overwrite`` with the shared output policy.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    default : str, optional
+        Default output location.
+    what : str
+        What the location receives, for the help text.
+    """
     extra = f" (default: {default})" if default else ""
     p.add_argument("-o", "--output", default=default,
                    help=f"{what}{extra}; an existing folder is refused unless it holds a "

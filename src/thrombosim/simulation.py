@@ -182,7 +182,23 @@ def _slice_kinematics(u, v, psi, vpsi, k_psi, c_ax, c_psi, mass, mass_psi
 
 
 def slice_fields(model: ChainModel, case: Case, out: SolverOutput) -> dict[str, np.ndarray]:
-    """Per-slice and per-instant kinematics, forces and stresses from the face states."""
+    """Per-slice and per-instant kinematics, forces and stresses from the face states.
+
+    Parameters
+    ----------
+    model : ChainModel
+        The discretised clot.
+    case : Case
+        The case (stress options: reduced section, lateral stress).
+    out : SolverOutput
+        Face states at the output instants.
+
+    Returns
+    -------
+    dict of ndarray
+        Every variable of :data:`VARIABLES` (and :data:`CIRCUIT_VARIABLES` when coupled),
+        in SI units.
+    """
     u, v, psi, vpsi = out.u, out.v, out.psi, out.vpsi
     r, length = model.radius, model.slice_length
     disp, vel, psim, e, damper, shear_force, ke, w_psi = _slice_kinematics(

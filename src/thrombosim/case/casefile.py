@@ -329,7 +329,26 @@ class Case:
 
 def case_from_dict(data: Mapping[str, Any], name: str = "case",
                    base_dir: str | Path | None = None) -> Case:
-    """Build and validate a :class:`Case` from a mapping shaped like the TOML file."""
+    """Build and validate a :class:`Case` from a mapping shaped like the TOML file.
+
+    Parameters
+    ----------
+    data : mapping
+        Sections as read from TOML (quantities as strings with units).
+    name : str
+        Name of the case when ``[case] name`` is not given.
+    base_dir : path, optional
+        Folder that relative paths (the suction table) are resolved against.
+
+    Returns
+    -------
+    Case
+
+    Raises
+    ------
+    ParameterError
+        Naming the first field at fault, its value and what is allowed.
+    """
     _check_tables(data)
     data = dict(data)
     meta = dict(data.pop("case", {}) or {})

@@ -54,7 +54,21 @@ def plot_displacement(result: SimulationResult, ax=None):
 
 
 def plot_stress(result: SimulationResult, ax=None, variable: str = "von_mises_stress"):
-    """Stress of each slice vs time [kPa] (the paper's Fig. 12)."""
+    """Stress of each slice vs time [kPa] (the paper's Fig. 12).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run.
+    ax : matplotlib Axes, optional
+        Where to draw (a new figure if omitted).
+    variable : str
+        A per-slice stress of the result (``von_mises_stress``, ``axial_stress``, ...).
+
+    Returns
+    -------
+    matplotlib Axes
+    """
     ax = _axes(ax)
     t = result.output.time
     s = to_unit(result.fields[variable], "kPa")
@@ -70,7 +84,21 @@ def plot_stress(result: SimulationResult, ax=None, variable: str = "von_mises_st
 
 
 def plot_stress_elongation(result: SimulationResult, ax=None, label: str | None = None):
-    """Maximum von Mises stress over the slices vs clot elongation (the paper's Fig. 14)."""
+    """Maximum von Mises stress over the slices vs clot elongation (the paper's Fig. 14).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run.
+    ax : matplotlib Axes, optional
+        Where to draw (a new figure if omitted).
+    label : str, optional
+        Legend label (default: the case name).
+
+    Returns
+    -------
+    matplotlib Axes
+    """
     ax = _axes(ax)
     e = to_unit(result.fields["clot_elongation"], "mm")
     s = to_unit(result.fields["von_mises_stress"].max(axis=1), "kPa")

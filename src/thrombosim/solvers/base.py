@@ -266,7 +266,21 @@ class _Storage:
 
     def add(self, row0: int, buffers: dict[str, np.ndarray], done: int, last: bool,
             extra: dict[str, np.ndarray] | None = None) -> None:
-        """Keep rows ``row0+1 .. row0+done`` of the buffers (rows 1..done)."""
+        """Keep rows ``row0+1 .. row0+done`` of the buffers (rows 1..done).
+
+        Parameters
+        ----------
+        row0 : int
+            Last output row stored before this chunk.
+        buffers : dict of ndarray
+            The chunk's states.
+        done : int
+            Rows integrated in the chunk.
+        last : bool
+            The run ends with this chunk (its last row is always kept).
+        extra : dict of ndarray, optional
+            Further per-row arrays (rows on the last axis), kept alike.
+        """
         idx = np.arange(1, done + 1)
         glob = row0 + idx
         keep = (glob % self.every) == 0
@@ -306,14 +320,46 @@ class Solver:
     # -- to implement -------------------------------------------------------------------
     def prepare(self, model: ChainModel, options: SolverOptions, times: np.ndarray
                 ) -> Run:  # pragma: no cover - interface
-        """Build the method's state for ``model``; returns the :class:`Run`."""
+        """Build the method's state for ``model``.
+
+        Parameters
+        ----------
+        model : ChainModel
+            The discretised clot.
+        options : SolverOptions
+            Step, duration and limits.
+        times : ndarray
+            All output instants [s].
+
+        Returns
+        -------
+        Run
+            Initial states (row 0), the integration step, sub-steps, chunk size and
+            whatever the method keeps in ``Run.data``.
+        """
         raise NotImplementedError
 
     def advance(self, run: Run, row0: int, n_rows: int, buffers: dict[str, np.ndarray]
                 ) -> tuple[int, int, float]:  # pragma: no cover - interface
         """Integrate output rows ``row0+1 .. row0+n_rows`` into ``buffers`` rows 1..n.
 
-        Returns ``(rows done, kernel status code, time reached [s])``.
+        Parameters
+        ----------
+        run : Run
+            The state made by :meth:`prepare`, updated in place.
+        row0 : int
+            Last output row already done.
+        n_rows : int
+            Output rows to integrate at most; fewer may be done (an event, or a mode
+            change after which the loop calls again).
+        buffers : dict of ndarray
+            ``(chunk + 1, N + 1)`` arrays per state in :data:`STATE_ARRAYS`; rows
+            ``1 .. done`` receive the states.
+
+        Returns
+        -------
+        tuple
+            ``(rows done, kernel status code, time reached [s])``.
         """
         raise NotImplementedError
 
@@ -322,18 +368,62 @@ class Solver:
         return 1
 
     def failure_message(self, run: Run, status: Status, t_end: float) -> str:
-        """The error text of a failed run (methods add their own advice)."""
+        """The error text of a failed run (methods add their own advice).
+
+        Parameters
+        ----------
+        run : Run
+            The run that failed.
+        status : Status
+            How it ended.
+        t_end : float
+            Time reached [s].
+
+        Returns
+        -------
+        str
+        """
         return f"{self.name}: {MESSAGES[status]} at t = {t_end:.4g} s. No results were written."
 
     def finish(self, run: Run, output: SolverOutput, code: int, row: int
                ) -> SolverOutput:
-        """Method-specific additions to the output (circuit, warnings)."""
+        """Method-specific additions to the output (circuit, warnings).
+
+        Parameters
+        ----------
+        run : Run
+            The completed run.
+        output : SolverOutput
+            The assembled output, to complete.
+        code : int
+            Final kernel status code.
+        row : int
+            Last output row integrated.
+
+        Returns
+        -------
+        SolverOutput
+        """
         return output
 
     # -- the loop, written once ---------------------------------------------------------
     def solve(self, model: ChainModel, options: SolverOptions,
               progress: ProgressCallback | None = None) -> SolverOutput:
         """Integrate ``model`` over ``options.duration``.
+
+        Parameters
+        ----------
+        model : ChainModel
+            The discretised clot.
+        options : SolverOptions
+            Step, duration and limits.
+        progress : callable, optional
+            Called with the completed fraction (0..1) after each chunk.
+
+        Returns
+        -------
+        SolverOutput
+            States at the kept output instants and how the run went.
 
         Raises
         ------
@@ -403,6 +493,17 @@ def estimate_cost(model: ChainModel, options: SolverOptions, substeps: int,
                   n_rows: int) -> dict[str, float]:
     """Steps, memory and wall time a run will need, before it runs.
 
+    Parameters
+    ----------
+    model : ChainModel
+        The discretised clot.
+    options : SolverOptions
+        Step, duration and limits.
+    substeps : int
+        Integration steps per output step.
+    n_rows : int
+        Output instants, the initial one included.
+
     Returns
     -------
     dict
@@ -418,7 +519,24 @@ def estimate_cost(model: ChainModel, options: SolverOptions, substeps: int,
 
 
 def check_cost(model: ChainModel, options: SolverOptions, substeps: int, n_rows: int) -> None:
-    """Refuse a run whose steps or memory exceed the limits, with the options to fix it."""
+    """Refuse a run whose steps, time or memory exceed the limits, with the fixes.
+
+    Parameters
+    ----------
+    model : ChainModel
+        The discretised clot.
+    options : SolverOptions
+        Limits (``max_steps``, ``time_limit``, ``max_memory``).
+    substeps : int
+        Integration steps per output step.
+    n_rows : int
+        Output instants, the initial one included.
+
+    Raises
+    ------
+    CostError
+        Naming the limit, the estimate and what to change (exit code 2).
+    """
     cost = estimate_cost(model, options, substeps, n_rows)
     fixes = ("Options: fewer slices (clot.slices), a shorter solver.duration, "
              "solver.method = \"newmark\" (no stability limit), or keep fewer instants "
