@@ -91,8 +91,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     res = s["resistive_force_N"]
     print(f"  peak suction force {s['peak_suction_force_N']:.4g} N, resistive force "
           f"{'bonded' if res is None else f'{res:.4g} N'}")
-    ext = (f"extracted at t = {s['extraction_time_s']:.4g} s" if s["extracted"]
-           else "not extracted")
+    t_ext = s["extraction_time_s"]
+    ext = ("not extracted" if not s["extracted"] else "extracted" if t_ext is None
+           else f"extracted at t = {t_ext:.4g} s")
     frag = (f"fragmentation at t = {s['fragmentation_time_s']:.4g} s in slice "
             f"{s['fragmentation_slice']}" if s["fragmentation"] else "no fragmentation")
     print(f"  {ext}; {frag}")

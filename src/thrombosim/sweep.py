@@ -67,6 +67,8 @@ def figure13(presets: Sequence[str] = ("paper-10mm", "paper-30mm"),
         Tip presets (:data:`thrombosim.helix.HELIX_PRESETS`).
     overrides : mapping, optional
         Applied to every case first (e.g. a shorter ``solver.duration`` for a quick run).
+    progress : callable, optional
+        Called with the fraction done [-] after each run.
 
     Returns
     -------

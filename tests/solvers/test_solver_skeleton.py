@@ -93,6 +93,18 @@ def test_free_flight_after_extraction_is_not_divergence():
     assert any("flew free" in n for n in result.summary["notes"])
     # the clot was extracted well before it left the modelled range
     assert result.output.u[-1, -1] > case.contact.length
+    t_ext = result.summary["extraction_time_s"]
+    i = int(np.searchsorted(result.output.time, t_ext))
+    assert result.output.u[i, -1] >= case.contact.length > result.output.u[i - 1, -1]
+
+
+def test_cli_reports_an_extraction_that_did_not_stop_the_run(capsys):
+    from thrombosim.cli import main
+
+    assert main(["run", "--preset", "paper-10mm", "--set", "solver.stop_on_extraction=false",
+                 "--set", "contact.model=resistive-force", "--set",
+                 "contact.resistive_force=0.001 N", "--set", "solver.duration=2 s"]) == 0
+    assert "extracted at t = " in capsys.readouterr().out
 
 
 def test_status_is_a_plain_string_in_the_summary():

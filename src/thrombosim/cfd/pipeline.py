@@ -258,6 +258,7 @@ def quality_checks(summary: dict[str, Any]) -> tuple[dict[str, Any], list[str]]:
         ``{name: {"value", "tolerance", "ok"}}`` for ``moment_balance``,
         ``final_residuals`` and ``flow_rate``.
     warnings : list of str
+        One line per failed check, with its value and tolerance.
     """
     items = {
         "moment_balance": (summary.get("moment_balance_error"), MOMENT_BALANCE_TOLERANCE,
@@ -370,6 +371,8 @@ def run_tip_cfd(geometry: HelixGeometry, setup: CfdSetup, output: str | os.PathL
     Returns
     -------
     TipCfdResult
+        Summary (with ``checks`` and ``warnings``), section profiles, swirl profiles and
+        the path of the result folder.
 
     Raises
     ------

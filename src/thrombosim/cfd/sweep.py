@@ -215,7 +215,12 @@ def run_points(points: list[tuple[HelixGeometry, CfdSetup]], scratch: Path,
 
     Returns
     -------
-    rows, skipped, run_warnings
+    rows : list of dict
+        One row of :data:`COLUMNS` (SI values) per converged point.
+    skipped : list of dict
+        One row of :data:`SKIPPED_COLUMNS` per failed or unconverged point, with the reason.
+    run_warnings : list of str
+        Warnings of the runs (failed quality checks).
 
     Raises
     ------
@@ -288,6 +293,7 @@ def run_sweep(base: HelixGeometry, setup: CfdSetup, heights: Sequence[float],
     Returns
     -------
     SweepResult
+        The fitted power law, the table rows, the skipped points and the warnings.
 
     Raises
     ------

@@ -338,6 +338,7 @@ def run_fem(case, setup: FemSetup | None = None, out_dir: str | Path | None = No
     Returns
     -------
     FemResult
+        The model, mesh, results history, summary and, with ``out_dir``, its path.
 
     Raises
     ------

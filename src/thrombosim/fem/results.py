@@ -204,6 +204,8 @@ def clot_history(dat: str | Path, mesh: TetMesh, amplitude: list[tuple[float, fl
     Returns
     -------
     ClotHistory
+        Displacements [m], element stresses [Pa], elongation [m] and the load at every
+        output time.
     """
     blocks = read_dat(dat)
     to_m = parse_quantity(f"1 {units.length}", "m", "length")

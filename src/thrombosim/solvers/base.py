@@ -477,6 +477,13 @@ class Solver:
             notes=run.notes, substeps_per_output=run.substeps,
             newton_iterations=run.newton_iterations, step_cuts=run.step_cuts)
         out.kept_rows = kept  # type: ignore[attr-defined]
+        if model.can_slide and out.extraction_time is None:
+            # the run went on past the extraction (stop_on_extraction = false): the first
+            # stored instant with the distal face beyond the contact length
+            past = np.flatnonzero(out.u[:, -1] >= model.contact_length)
+            if past.size:
+                out.extraction_time = float(out.time[past[0]])
+                out.status = Status.EXTRACTED
         return self.finish(run, out, code, row)
 
 
