@@ -257,18 +257,6 @@ def slice_fields(model: ChainModel, case: Case, out: SolverOutput) -> dict[str, 
 def _physics_warnings(case: Case, model: ChainModel, out: SolverOutput,
                       f: dict[str, np.ndarray]) -> list[str]:
     w = []
-    circuit = model.circuit
-    if circuit is not None and circuit.tip.closing_time > 0:
-        w.append(f"circuit.tip.closing_time = {circuit.tip.closing_time:g} s is not applied "
-                 "in the coupled clot run: the tip corks at once at suction.contact_time "
-                 "(`thrombosim circuit` models the closure)")
-    if circuit is not None and f["suction_pressure"].size:
-        s_cav = circuit.blood.cavitation_suction
-        peak = float(np.max(f["suction_pressure"]))
-        if peak > s_cav:
-            w.append(f"the coupled face suction reaches {to_unit(peak, 'kPa'):.4g} kPa, beyond the "
-                     f"cavitation limit {to_unit(s_cav, 'kPa'):.4g} kPa that `thrombosim circuit` "
-                     "applies; the coupled run does not model the vapour cavity")
     vm = float(np.max(f["von_mises_stress"])) if f["von_mises_stress"].size else 0.0
     if vm >= HIGH_STRESS:
         w.append(f"von Mises stress reaches {to_unit(vm, 'kPa'):.4g} kPa: real clots break at "

@@ -118,7 +118,7 @@ class SolverOptions:
 
     output_step: float
     duration: float
-    substep: bool = False
+    substep: bool = True
     alpha: float = -0.1
     stop_on_extraction: bool = True
     max_steps: int = 50_000_000
