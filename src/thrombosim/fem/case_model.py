@@ -30,6 +30,7 @@ from thrombosim.fem.model import (
     MaterialZone,
 )
 from thrombosim.fem.options import PAPER_MOONEY_RIVLIN, FemSetup
+from thrombosim.model.geometry import circle_area
 
 log = logging.getLogger(__name__)
 
@@ -84,7 +85,7 @@ def clot_material(case, index: int, setup: FemSetup) -> HyperelasticMaterial | E
     if direct is not None:
         return HyperelasticMaterial(direct[0], direct[1], nu, rho)
     slice_length = case.clot.length / case.clot.slices
-    area = math.pi * case.clot.diameter ** 2 / 4
+    area = circle_area(case.clot.diameter)
     e0 = material_law(m).small_strain_modulus(slice_length, area)
     log.info("material %d (%s): FEM uses its small-strain modulus E0 = %.4g kPa as %s",
              index, m.model, e0 / 1e3, setup.linear_as)
@@ -96,7 +97,7 @@ def clot_material(case, index: int, setup: FemSetup) -> HyperelasticMaterial | E
 def _density(case) -> float:
     """Clot density [kg/m^3]: from the total mass if the case gives one."""
     if case.clot.mass is not None:
-        volume = math.pi * case.clot.diameter ** 2 / 4 * case.clot.length
+        volume = circle_area(case.clot.diameter) * case.clot.length
         return case.clot.mass / volume
     return case.clot.density
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from thrombosim.errors import ParameterError
 from thrombosim.fem.mesh import MeshGeometry
+from thrombosim.model.geometry import circle_area
 
 STAGES = ("bonded", "contact", "dynamic")
 
@@ -234,7 +235,7 @@ class FemModel:
     @property
     def section_area(self) -> float:
         """Undeformed clot cross-section pi d^2 / 4 [m^2]."""
-        return math.pi * self.geometry.clot_diameter ** 2 / 4
+        return circle_area(self.geometry.clot_diameter)
 
     def load_start(self) -> float:
         """Step time at which the load starts rising [s] (after the fit, if any)."""

@@ -68,6 +68,7 @@ import numpy as np
 from thrombosim.case.fields import section_to_dict, spec_of
 from thrombosim.case.units import format_quantity, parse_quantity, si_to, si_unit
 from thrombosim.errors import ParameterError
+from thrombosim.model.geometry import circle_area
 from thrombosim.suction.devices import LINES, SOURCES, line_preset, source_preset
 from thrombosim.suction.elements import Blood, Line, Source, Tip
 
@@ -189,7 +190,7 @@ class Circuit:
     def face_area(self) -> float:
         """Modulus of the transformer: loaded face area A_face [m^2]."""
         d = self.tip.face_diameter or self.lines[-1].inner_diameter
-        return 0.25 * math.pi * d**2
+        return circle_area(d)
 
     def face_force(self, face_suction: np.ndarray | float) -> np.ndarray:
         """Transformer, effort side: axial force on the clot, F = A_face s_face [N]."""
