@@ -33,16 +33,102 @@ def test_coupled_run_conserves_volume(coupled):
     assert abs(balance) < 1e-9 * f["source_volume"][-1]
 
 
-def test_held_clot_sees_the_stand_alone_circuit_pressure():
-    """A bonded clot barely moves: the coupled face suction is the circuit's own response."""
-    case = thrombosim.load_case("mca-pump-068-coupled", {
-        "contact.model": "bonded", "contact.length": "6 mm", "solver.duration": "1 s",
+def _held(overrides):
+    """The coupled preset with a clot that cannot move: bonded over its whole length (face
+    included) or, with ``contact.length`` overridden, over part of it and very stiff."""
+    return thrombosim.simulate(thrombosim.load_case("mca-pump-068-coupled", {
+        "contact.model": "bonded", "contact.length": "10 mm", "solver.duration": "0.1 s",
         "contact.friction_static": None, "contact.friction_kinetic": None,
-        "clot.material.youngs_modulus": "100 MPa"})  # stiff: the face does not move
-    r = thrombosim.simulate(case)
-    alone = simulate_circuit(circuit_of(case), r.output.time, clot_flow=None, contact_time=0.0)
+        "clot.material.youngs_modulus": "1 MPa", **overrides}))
+
+
+def _alone_at_outputs(r):
+    """simulate_circuit on the solver's own sub-step grid, sampled at the output rows."""
+    out = r.output
+    n = (out.time.size - 1) * out.substeps_per_output
+    fine = np.arange(n + 1) * out.time_step
+    alone = simulate_circuit(circuit_of(r.case), fine, clot_flow=None,
+                             contact_time=r.case.suction.contact_time)
+    return alone, alone.face_suction[::out.substeps_per_output]
+
+
+@pytest.mark.parametrize("overrides, rel", [
+    # mild: a pump drawn down from ambient onto a tip corked at t = 0
+    ({}, 1e-7),
+    # a gradual closure (off the step grid: the switches are unambiguous)
+    ({"circuit.tip.closing_time": "50 ms", "suction.contact_time": "20.3 ms"}, 1e-7),
+    # a precharged pump corked at once: the water hammer opens vapour cavities
+    ({"circuit.source": "penumbra-pump-precharged"}, 1e-7),
+    # both: a cavity onset within a step may move by one step on round-off of the state
+    ({"circuit.source": "penumbra-pump-precharged", "suction.contact_time": "20.3 ms",
+      "circuit.tip.closing_time": "20 ms"}, 1e-3),
+])
+def test_held_clot_sees_the_stand_alone_circuit_pressure(overrides, rel):
+    """A clot that cannot move draws no volume: the coupled face suction is the stand-alone
+    circuit's (same steps, tip schedule and cavities), within ``rel`` of the peak (1e-7:
+    round-off of a different summation order over 10^4 steps)."""
+    r = _held(overrides)
+    assert np.all(r.output.v[:, 0] == 0.0)
+    alone, ref = _alone_at_outputs(r)
     s = r.fields["suction_pressure"]
-    assert np.allclose(s, alone.face_suction, rtol=0.01, atol=0.002 * s.max())
+    s_cav = circuit_of(r.case).cavitation_suction
+    assert np.max(np.abs(s - ref)) <= rel * ref.max()
+    if "precharged" in str(overrides):
+        assert alone.cavity_volume.max() > 0  # the case is one that cavitates ...
+        assert s.max() == pytest.approx(s_cav, rel=1e-12)  # ... and the bound is reached
+    if "circuit.tip.closing_time" in overrides:
+        # the closure matters: an instant cork at the same time gives another response
+        instant = _held({**overrides, "circuit.tip.closing_time": "0 s"})
+        assert np.max(np.abs(instant.fields["suction_pressure"] - s)) > 0.05 * s.max()
+    assert not any("not applied" in w or "vapour cavity" in w for w in r.warnings)
+
+
+def test_stiff_clot_bonded_in_part_sees_the_stand_alone_circuit_pressure():
+    """Face free but barely moving (stiff clot bonded over 6 mm): its small piston flow
+    shifts the suction by less than 0.5 % of the peak, cavities and closure included."""
+    r = _held({"contact.length": "6 mm", "clot.material.youngs_modulus": "10 MPa",
+               "circuit.source": "penumbra-pump-precharged", "suction.contact_time": "20.3 ms",
+               "circuit.tip.closing_time": "20 ms"})
+    assert np.abs(r.output.v[:, 0]).max() > 0
+    _, ref = _alone_at_outputs(r)
+    s = r.fields["suction_pressure"]
+    assert np.max(np.abs(s - ref)) <= 5e-3 * ref.max()
+
+
+_SOURCES = ("penumbra-pump", "penumbra-pump-precharged", "syringe-60ml", "vaclok-60ml",
+            "aspire")
+_CATHETERS = ("catheter-0.040in", "catheter-0.054in", "catheter-0.064in", "catheter-0.068in",
+              "catheter-0.071in", "catheter-0.088in")
+
+
+def test_device_presets_are_the_ones_checked():
+    from thrombosim.suction.devices import LINES, SOURCES
+
+    assert set(SOURCES) == set(_SOURCES)
+    assert set(LINES) == set(_CATHETERS) | {"tubing-standard"}
+
+
+@pytest.mark.parametrize("source", _SOURCES)
+def test_face_suction_never_exceeds_the_cavitation_suction(source):
+    """Every source with every catheter, the clot held (the harshest load) and free to
+    slide in a stiff press fit: the face suction and the load stay <= s_cav."""
+    reached = False
+    for catheter in _CATHETERS:
+        r = _held({"circuit.source": source, "circuit.lines": ["tubing-standard", catheter],
+                   "solver.duration": "0.3 s"})
+        s_cav = circuit_of(r.case).cavitation_suction
+        s = r.fields["suction_pressure"]
+        assert s.max() <= s_cav
+        assert np.abs(r.fields["load_force"]).max() <= r.model.load_area * s_cav * (1 + 1e-12)
+        reached |= s.max() == pytest.approx(s_cav, rel=1e-12)
+    assert reached == (source == "penumbra-pump-precharged")
+    # press fit: the face is held by friction, not fixed, and moves while cavities last
+    r = thrombosim.simulate(thrombosim.load_case("mca-pump-068-coupled", {
+        "circuit.source": source, "clot.material.youngs_modulus": "20 MPa",
+        "solver.duration": "0.3 s", "solver.time_step": "0.1 ms"}))
+    f = r.fields
+    assert f["suction_pressure"].max() <= circuit_of(r.case).cavitation_suction
+    assert np.allclose(f["aspirated_volume"], f["clot_volume"], rtol=1e-9, atol=1e-15)
 
 
 def test_piston_effect_lowers_the_face_suction(coupled):
@@ -127,3 +213,34 @@ def test_case_holds_the_validated_circuit_and_writes_it_back():
                        ("circuit.blood.viscosity", "0 mPa*s")):
         with pytest.raises(thrombosim.ParameterError, match=key.replace(".", r"\.")):
             thrombosim.load_case("mca-pump-068-coupled", {key: value})
+
+
+def test_closure_and_cavitation_in_a_coupled_run_through_the_cli(tmp_path):
+    """The user's case with a gradual closure and a precharged pump: the run models both
+    (no warning that they are ignored), the face suction stays at or below s_cav, and the
+    case file is left as it was."""
+    import json
+    import subprocess
+    import sys
+    from importlib.resources import files
+
+    text = (files("thrombosim.case") / "presets" / "mca-pump-068-coupled.toml").read_text()
+    text = text.replace('source = "penumbra-pump"', 'source = "penumbra-pump-precharged"')
+    text = text.replace('contact_time = "0 s"', 'contact_time = "20.3 ms"')
+    text += '\n[circuit.tip]\nclosing_time = "20 ms"\n'
+    case_file = tmp_path / "case.toml"
+    case_file.write_bytes(text.encode())
+    before = case_file.read_bytes()
+    out = tmp_path / "o"
+    proc = subprocess.run([sys.executable, "-m", "thrombosim", "run", str(case_file),
+                           "--set", "clot.material.youngs_modulus=20 MPa",
+                           "--set", "solver.duration=0.3 s", "-o", str(out), "--no-figures"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert "not applied" not in proc.stderr and "vapour cavity" not in proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert "not applied" not in json.dumps(summary)
+    s_cav = thrombosim.load_case(str(case_file)).circuit.cavitation_suction
+    assert summary["peak_suction_pressure_kPa"] == pytest.approx(s_cav / 1e3, rel=1e-9)
+    assert case_file.read_bytes() == before

@@ -16,7 +16,7 @@ import numpy as np
 
 from thrombosim.case.casefile import Case
 from thrombosim.case.laws import LateralStress
-from thrombosim.case.units import to_unit
+from thrombosim.case.units import to_unit, user_units_by_key
 from thrombosim.model.chain import ChainModel, build_chain
 from thrombosim.model.materials import PAPER_SPRING_WARNING, PAPER_TABLE, TABLE
 from thrombosim.model.risk import HIGH_STRESS, FragmentationAssessment, assess_fragmentation
@@ -316,31 +316,10 @@ def to_dataset(result: SimulationResult):
     return xr.Dataset(data_vars, coords=coords, attrs=attrs)
 
 
-#: unit of a summary value by the suffix of its key; values are computed in SI and
-#: converted here, in one place (longest suffix first)
-SUMMARY_UNITS: tuple[tuple[str, str], ...] = (
-    ("_mL_per_s", "mL/s"), ("_N_mm", "N*mm"), ("_kPa", "kPa"), ("_mm", "mm"),
-    ("_mL", "mL"), ("_deg", "deg"),
-)
-
-
-def summary_in_user_units(si: dict) -> dict:
-    """Convert the SI values of a summary to the unit named by each key's suffix."""
-    out = {}
-    for key, value in si.items():
-        unit = next((u for suffix, u in SUMMARY_UNITS if key.endswith(suffix)), None)
-        if unit is not None and isinstance(value, float):
-            value = float(to_unit(value, unit))
-            if unit == "kPa":
-                value = round(value, 9)
-        out[key] = value
-    return out
-
-
 def make_summary(result: SimulationResult) -> dict:
     """The scalar results of a run, with units in the keys (JSON-ready).
 
-    Values are computed in SI and converted by :func:`summary_in_user_units`.
+    Values are computed in SI and converted by :func:`user_units_by_key`.
     """
     f, out, model, case = result.fields, result.output, result.model, result.case
     vm = f["von_mises_stress"]
@@ -362,7 +341,7 @@ def make_summary(result: SimulationResult) -> dict:
                  "source_volume_mL": float(f["source_volume"][-1]),
                  "time_to_90pct_vacuum_s": float(out.time[hit[0]]) if hit.size else None,
                  "peak_tip_flow_mL_per_s": float(np.max(f["tip_flow"]))}
-    return summary_in_user_units({
+    return user_units_by_key({
         "case": case.name,
         "solver": out.method,
         "status": str(getattr(out.status, "value", out.status)),

@@ -237,7 +237,8 @@ def test_command_module_imports_light():
 
 
 def test_material_model_names_are_read_in_one_place():
-    # every comparison of a `.model` attribute with a string lives in fem_material
+    # no `.model` attribute is compared with a name: the law declares its FEM mapping in
+    # thrombosim.case.laws (fem_hyperelastic), which fem_material reads
     found = []
     for path in sorted(FEM_SOURCES.glob("*.py")):
         tree = ast.parse(path.read_text())
@@ -249,7 +250,7 @@ def test_material_model_names_are_read_in_one_place():
                         isinstance(x, ast.Attribute) and x.attr == "model"
                         for x in (node.left, *node.comparators)):
                     found.append((path.name, func.name))
-    assert found == [("case_model.py", "fem_material")]
+    assert found == []
 
 
 # spelled in parts so that this file does not itself hold what it looks for

@@ -61,6 +61,31 @@ def test_mode_switch_at_contact_matches_the_simulation():
     assert np.allclose(faces, res.face_suction[1:], rtol=1e-12, atol=1e-9)
 
 
+def test_cavities_are_modes_the_solver_can_follow():
+    """A precharged pump on a corked tip opens vapour cavities: stepping mode by mode with
+    CircuitSteps (the fixed-step clot solver's rule) gives the simulation's face suction,
+    bounded by s_cav, and the cavity set changes only a few times (no chatter)."""
+    circuit = make_circuit("penumbra-pump-precharged", "catheter-0.068in", "tubing-standard")
+    dt = 1e-5
+    t = np.arange(0.0, 0.05 + dt / 2, dt)
+    res = simulate_circuit(circuit, t, contact_time=0.0)
+    steps = circuit_steps(circuit, dt, contact_time=0.0)
+    assert res.cavity_volume.max() > 0
+    faces, _, _ = _run_steps(steps, t, np.zeros_like(t))
+    assert np.allclose(faces, res.face_suction[1:], rtol=1e-12, atol=1e-9)
+    assert faces.max() == steps.cavitation_suction
+    z = steps.initial_state()
+    sets = []
+    for k in range(1, t.size):
+        sets.append(steps.cavities(z))
+        p0, p1 = circuit.source_suction([t[k - 1], t[k]])
+        z = steps.step(t[k - 1], z).advance(z, np.array([p0, 0.0]), np.array([p1, 0.0]))
+    changes = sum(a != b for a, b in zip(sets[1:], sets[:-1], strict=True))
+    assert 1 <= changes <= 20
+    assert np.array_equal(steps.node_indices,
+                          [circuit.face_index - 2 * k for k in range(len(circuit.cells()))][::-1])
+
+
 def test_a_gradual_closure_is_a_schedule_the_solver_can_follow():
     base = make_circuit("penumbra-pump-precharged", "catheter-0.068in", "tubing-standard")
     circuit = Circuit(source=base.source, lines=base.lines, blood=base.blood,

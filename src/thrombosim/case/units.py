@@ -156,3 +156,39 @@ def to_unit(values, unit: str):
     if unit in ("", "1"):
         return values
     return values / _unit_factor(unit)
+
+
+#: unit of a result value by the suffix of its key (``max_elongation_mm``), longest first
+KEY_UNITS: tuple[tuple[str, str], ...] = (
+    ("_mL_per_s", "mL/s"), ("_N_mm", "N*mm"), ("_kPa", "kPa"), ("_mm", "mm"),
+    ("_mL", "mL"), ("_deg", "deg"),
+)
+
+
+def user_units_by_key(si: dict) -> dict:
+    """Convert the SI values of a results mapping to the unit its keys name.
+
+    Parameters
+    ----------
+    si : dict
+        Keys ending in a unit suffix of :data:`KEY_UNITS` (``_mm``, ``_kPa``, ...) with
+        values in SI [m, Pa, ...]: floats, or lists of floats. Other keys are kept as they
+        are.
+
+    Returns
+    -------
+    dict
+        The same keys, values in the named units (kPa rounded to 1e-9).
+    """
+    out = {}
+    for key, value in si.items():
+        unit = next((u for suffix, u in KEY_UNITS if key.endswith(suffix)), None)
+        if unit is not None and isinstance(value, float):
+            value = float(to_unit(value, unit))
+            if unit == "kPa":
+                value = round(value, 9)
+        elif unit is not None and isinstance(value, list) and all(
+                isinstance(v, float) for v in value):
+            value = [float(to_unit(v, unit)) for v in value]
+        out[key] = value
+    return out

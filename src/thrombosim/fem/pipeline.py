@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from thrombosim.case.units import to_unit, user_units_by_key
 from thrombosim.cli_common import dumps
 from thrombosim.engines import import_gmsh, import_optional
 from thrombosim.fem.case_model import model_from_case
@@ -177,47 +178,48 @@ def summarize(model: FemModel, mesh: TetMesh, history: ClotHistory, setup: FemSe
         "nodes": mesh.n_nodes,
         "elements": mesh.n_elements,
         "clot_elements": int(len(history.elements)),
-        "element_size_mm": setup.clot_element_size * 1e3,
+        "element_size_mm": float(setup.clot_element_size),
         "min_jacobian_ratio": mesh_check["min_ratio"],
         "straightened_elements": mesh_check["straightened"],
         "threads": setup.threads,
         "mesh_time_s": timings["mesh"],
         "ccx_time_s": timings["ccx"],
         "increments": timings.get("increments", 0),
-        "clot_length_mm": model.geometry.clot_length * 1e3,
-        "free_length_mm": model.free_length * 1e3,
+        "clot_length_mm": float(model.geometry.clot_length),
+        "free_length_mm": float(model.free_length),
         "control": "displacement" if model.pull > 0 else "force",
         "peak_force_N": float(model.force) if model.pull == 0 else None,
-        "peak_torque_N_mm": float(model.torque) * 1e3,
+        "peak_torque_N_mm": float(model.torque),
         "final_load_factor": float(history.load_factor[-1]),
         "final_force_N": float(force[-1]),
         "final_reaction_N": float(history.reaction[-1]) if history.reaction.size else None,
-        "final_elongation_mm": float(history.elongation[-1]) * 1e3,
-        "max_von_mises_stress_kPa": float(vm[-1].max()) / 1e3,
-        "max_von_mises_free_kPa": float(vm[-1][free].max()) / 1e3 if free.any() else None,
-        "mid_free_axial_stress_kPa": float(prof["axial_stress"][mid]) / 1e3,
+        "final_elongation_mm": float(history.elongation[-1]),
+        "max_von_mises_stress_kPa": float(vm[-1].max()),
+        "max_von_mises_free_kPa": float(vm[-1][free].max()) if free.any() else None,
+        "mid_free_axial_stress_kPa": float(prof["axial_stress"][mid]),
         "max_contact_pressure_kPa": (None if history.contact_pressure is None
-                                     else float(history.contact_pressure.max()) / 1e3),
+                                     else float(history.contact_pressure.max())),
         "materials": [_material_summary(z) for z in model.zones],
     }
     if history.pull_force is not None:
         pf = history.pull_force
-        out["pull_mm"] = model.pull * 1e3
+        out["pull_mm"] = float(model.pull)
         out["max_pull_force_N"] = float(pf.max())
         out["final_pull_force_N"] = float(pf[-1])
         out["pull_force_N"] = [float(x) for x in pf]
-        out["pull_displacement_mm"] = [float(x) * model.pull * 1e3 for x in
+        out["pull_displacement_mm"] = [float(x) * model.pull for x in
                                        history.load_factor]
         g = model.geometry
         if model.friction > 0:
             # mean pressure that would give this sliding force by Coulomb's law
             out["mean_contact_pressure_from_slide_kPa"] = float(pf.max()) / (
-                model.friction * math.pi * g.clot_diameter * g.contact_length) / 1e3
-    return out
+                model.friction * math.pi * g.clot_diameter * g.contact_length)
+    return user_units_by_key(out)
 
 
 def _material_summary(zone) -> dict:
-    d = {"x0_mm": zone.x0 * 1e3, "x1_mm": zone.x1 * 1e3, "law": type(zone.material).__name__}
+    d = {"x0_mm": float(to_unit(zone.x0, "mm")), "x1_mm": float(to_unit(zone.x1, "mm")),
+         "law": type(zone.material).__name__}
     d.update({k: v for k, v in asdict(zone.material).items()})
     return d
 
@@ -236,17 +238,19 @@ def _write_outputs(folder: Path, result: FemResult, case) -> None:
             w.writerow([f"{h.time[k]:.6g}", f"{h.load_factor[k]:.6g}",
                         f"{force[k]:.6g}",
                         f"{h.reaction[k]:.6g}" if k < len(h.reaction) else "",
-                        f"{h.elongation[k] * 1e3:.6g}",
-                        f"{h.element_von_mises[k].max() / 1e3:.6g}",
-                        f"{h.element_von_mises[k][free].max() / 1e3:.6g}" if free.any() else "",
+                        f"{to_unit(h.elongation[k], 'mm'):.6g}",
+                        f"{to_unit(h.element_von_mises[k].max(), 'kPa'):.6g}",
+                        (f"{to_unit(h.element_von_mises[k][free].max(), 'kPa'):.6g}"
+                         if free.any() else ""),
                         "" if h.contact_pressure is None
-                        else f"{h.contact_pressure[k] / 1e3:.6g}"])
+                        else f"{to_unit(h.contact_pressure[k], 'kPa'):.6g}"])
     prof = axis_profile(result.mesh, h, model)
     with open(folder / "axis_stress.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["x_from_distal_mm", "von_mises_kPa", "axial_stress_kPa"])
         for x, v, s in zip(prof["x"], prof["von_mises"], prof["axial_stress"], strict=True):
-            w.writerow([f"{x * 1e3:.6g}", f"{v / 1e3:.6g}", f"{s / 1e3:.6g}"])
+            w.writerow([f"{to_unit(x, 'mm'):.6g}", f"{to_unit(v, 'kPa'):.6g}",
+                        f"{to_unit(s, 'kPa'):.6g}"])
     if case is not None:
         from thrombosim.output.files import write_case
 
@@ -369,7 +373,7 @@ def run_fem(case, setup: FemSetup | None = None, out_dir: str | Path | None = No
             from thrombosim.fem.case_model import lame_resistive_force
 
             lame = lame_resistive_force(case)
-            result.summary["lame_pressure_kPa"] = lame["pressure_Pa"] / 1e3
+            result.summary["lame_pressure_kPa"] = float(to_unit(lame["pressure_Pa"], "kPa"))
             result.summary["lame_resistive_force_N"] = lame["resistive_force_N"]
         _write_outputs(tmp, result, case)
     result.out_dir = Path(out_dir)
