@@ -108,8 +108,9 @@ class MaterialParameters:
     """
 
     model: str = choice("linear", MATERIAL_MODELS, "material law")
-    youngs_modulus: float | None = quantity("kPa", None, "Young's modulus E (linear)", gt=0,
-                                            le=1e6)
+    # bounded below by 1 mPa: far softer than any clot, far above floating-point underflow
+    youngs_modulus: float | None = quantity("kPa", None, "Young's modulus E (linear)",
+                                            ge=1e-6, le=1e6)
     c10: float | None = quantity("kPa", None, "Mooney-Rivlin C10", ge=0, le=1e6)
     c01: float | None = quantity("kPa", None, "Mooney-Rivlin C01", ge=0, le=1e6)
     strain: tuple | None = array("", "engineering strains of the table", gt=-1, le=20)

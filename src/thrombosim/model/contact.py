@@ -56,6 +56,13 @@ def press_fit_pressure(interference: float, diameter: float, outer_diameter: flo
     if outer_diameter <= diameter:
         raise ParameterError("contact.artery_outer_diameter", outer_diameter,
                              f"> clot diameter {diameter}")
+    for name, modulus in (("the clot's (contact.clot_youngs_modulus or the material's)",
+                           inner_modulus),
+                          ("contact.artery_youngs_modulus", outer_modulus)):
+        if not (math.isfinite(modulus) and modulus > 0):
+            raise ParameterError("contact", f"E = {modulus!r} Pa", f"{name} Young's modulus "
+                                 "> 0 and finite for the Lame press fit",
+                                 hint="a modulus so small it underflows; check its unit")
     delta = interference * (2.0 if convention == "radial" else 1.0)
     d, do = diameter, outer_diameter
     outer = (d / outer_modulus) * ((do**2 + d**2) / (do**2 - d**2) + outer_poisson)
