@@ -36,7 +36,7 @@ EXTENSIONS: list[str] = ["thrombosim.suction.cli", "thrombosim.fem.cli", "thromb
 
 
 def cmd_presets(args: argparse.Namespace) -> int:
-    from thrombosim.case.casefile import preset_names, preset_summary
+    from thrombosim.case.presets import preset_names, preset_summary
 
     names = preset_names()
     width = max(len(n) for n in names)

@@ -46,6 +46,7 @@ from thrombosim.case.laws import (
     LateralStress,
     ReducedSection,
 )
+from thrombosim.case.presets import PRESET_DIR, preset_names, preset_summary  # noqa: F401
 from thrombosim.case.units import format_quantity, parse_quantity
 from thrombosim.errors import ParameterError
 
@@ -55,7 +56,6 @@ if TYPE_CHECKING:  # the type of Case.circuit, imported only when a case has one
 logger = logging.getLogger(__name__)
 
 ATMOSPHERE = 101325.0  # [Pa]
-PRESET_DIR = Path(__file__).parent / "presets"
 CASE_SUFFIXES = (".toml",)
 MAX_TABLE_BYTES = 20 * 2**20  # [B] a suction table larger than this is refused
 MAX_TABLE_ROWS = 200_000  # rows of a suction table (a 1 ms table of 200 s)
@@ -755,18 +755,6 @@ def _validate_material_layout(case: Case) -> None:
 
 # --------------------------------------------------------------------------------------
 # presets, files and overrides
-
-
-def preset_names() -> list[str]:
-    """Names of the built-in presets (files in ``thrombosim/presets``)."""
-    return sorted(p.stem for p in PRESET_DIR.glob("*.toml"))
-
-
-def preset_summary(name: str) -> str:
-    """First line of a preset's description."""
-    with open(PRESET_DIR / f"{name}.toml", "rb") as fh:
-        data = tomllib.load(fh)
-    return str(data.get("case", {}).get("description", "")).strip().splitlines()[0]
 
 
 def _read_toml(path: Path) -> dict[str, Any]:

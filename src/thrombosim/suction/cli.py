@@ -10,11 +10,9 @@ from __future__ import annotations
 import argparse
 import csv
 import math
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any
 
-from thrombosim.case.fields import Section, number, parse_field, quantity
 from thrombosim.cli_common import dumps
 from thrombosim.errors import CostError, OutputPathError, ParameterError
 
@@ -27,30 +25,6 @@ SOURCE_PRESETS = ("aspire", "penumbra-pump", "penumbra-pump-precharged", "syring
 CATHETER_PRESETS = ("catheter-0.040in", "catheter-0.054in", "catheter-0.064in",
                     "catheter-0.068in", "catheter-0.071in", "catheter-0.088in")
 TUBING_PRESETS = ("tubing-standard", "none")
-
-
-@dataclass(frozen=True)
-class CircuitRunOptions(Section):
-    """Options of ``thrombosim circuit``."""
-
-    duration: float = quantity("s", "10 s", "simulated time", gt=0, le=3600)
-    dt: float = quantity("ms", "1 ms", "output step", gt=0, le=1e5)
-    contact: float | None = quantity("s", "0 s", "when the clot corks the tip", ge=0,
-                                     le=3600)
-
-    section_path: ClassVar[str] = "circuit"
-
-
-@dataclass(frozen=True)
-class HelixOptions(Section):
-    """Options of ``thrombosim helix``."""
-
-    force: float = quantity("N", "0.2 N", "axial suction force on the clot", gt=0, le=100)
-    flow: float = quantity("mL/s", "2 mL/s", "flow through the tip (swirl torque)", ge=0,
-                           le=1000)
-    friction: float = number(0.15, "clot-rib friction coefficient", ge=0, le=5)
-
-    section_path: ClassVar[str] = "helix"
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -82,6 +56,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 def _circuit_options(args: argparse.Namespace) -> tuple[float, float, float]:
     """(duration [s], dt [s], contact [s], inf for never), validated."""
+    from thrombosim.case.fields import parse_field
+    from thrombosim.suction.options import CircuitRunOptions
+
     duration = parse_field(CircuitRunOptions, "duration", args.duration, "--duration")
     dt = parse_field(CircuitRunOptions, "dt", args.dt, "--dt")
     if str(args.contact).strip().lower() == "never":
@@ -232,6 +209,9 @@ def cmd_helix(args: argparse.Namespace) -> int:
     ``suction.torsion_ratio`` is T/(F r_clot), equal to it for a clot whose face fills the
     lumen.
     """
+    from thrombosim.case.fields import parse_field
+    from thrombosim.suction.options import HelixOptions
+
     force = parse_field(HelixOptions, "force", args.force, "--force")
     flow = parse_field(HelixOptions, "flow", args.flow, "--flow")
     mu = parse_field(HelixOptions, "friction", args.friction, "--friction")
