@@ -79,6 +79,12 @@ StepState = namedtuple("StepState", "x xd xdd fint fext ffr anchor stuck slip")
 #: The integrator: inertia (False: quasi-static), HHT-alpha, gamma, beta, friction penalty
 #: stiffness [N/m], Newton iterations per attempt, largest number of step halvings.
 Scheme = namedtuple("Scheme", "inertia alpha gamma beta k_pen max_newton max_halvings")
+#: Work arrays of one step, allocated once per call of the kernel: face masses (N+1, 2)
+#: [kg] of the [axial, circumferential] components, friction capacity
+#: (N+1,) [N], slice tangents (N,) [N/m], friction tangents (N+1, 2, 2) [N/m], the
+#: active-set flags of the friction, the band matrix, right-hand side and residual.
+StepWork = namedtuple("StepWork", "mass cap kax ktan prev_dir forced released ab rhs "
+                                   "res")
 
 
 @numba.njit(**_JIT)
@@ -120,12 +126,6 @@ def _profile(t, p_t, p_v):  # pragma: no cover - compiled
 def _overlap(wall, k, u):  # pragma: no cover - compiled
     """Length of face k's tributary interval inside the contact length at axial shift u [m]."""
     return min(wall.hi[k] + u, wall.lc) - max(wall.lo[k] + u, 0.0)
-
-
-@numba.njit(**_JIT)
-def _face_mass(ch, k, c):  # pragma: no cover - compiled
-    """Lumped mass of face k for component c (0 axial, 1 circumferential) [kg]."""
-    return ch.mass[k] if c == 0 else ch.mass_psi[k]
 
 
 @numba.njit(**_JIT)
@@ -267,7 +267,7 @@ def _kinematics(st, trial, sc, h):  # pragma: no cover - compiled
 
 
 @numba.njit(**_JIT)
-def _residual(st, trial, ch, fixed, sc, res):  # pragma: no cover - compiled
+def _residual(st, trial, mass, fixed, sc, res):  # pragma: no cover - compiled
     """HHT-alpha residual of the trial state into ``res``; returns its largest entry [N]."""
     alpha = sc.alpha
     norm = 0.0
@@ -276,7 +276,7 @@ def _residual(st, trial, ch, fixed, sc, res):  # pragma: no cover - compiled
             r1 = trial.fint[k, c] - trial.fext[k, c] - trial.ffr[k, c]
             if sc.inertia:
                 r0 = st.fint[k, c] - st.fext[k, c] - st.ffr[k, c]
-                r = _face_mass(ch, k, c) * trial.xdd[k, c] + (1.0 + alpha) * r1 - alpha * r0
+                r = mass[k, c] * trial.xdd[k, c] + (1.0 + alpha) * r1 - alpha * r0
             else:
                 r = r1
             if fixed[k]:
@@ -287,7 +287,7 @@ def _residual(st, trial, ch, fixed, sc, res):  # pragma: no cover - compiled
 
 
 @numba.njit(**_JIT)
-def _assemble(ab, rhs, res, kax, ktan, ch, fixed, sc, h):  # pragma: no cover - compiled
+def _assemble(ab, rhs, res, kax, ktan, mass, ch, fixed, sc, h):  # pragma: no cover - compiled
     """Newton system: the band matrix ``ab`` of the tangent and ``rhs = -res``."""
     nf = res.shape[0]
     n = ch.kind.size
@@ -297,7 +297,7 @@ def _assemble(ab, rhs, res, kax, ktan, ch, fixed, sc, h):  # pragma: no cover - 
     ab[:, :] = 0.0
     for k in range(nf):
         for c in range(2):
-            ab[2, 2 * k + c] = _face_mass(ch, k, c) / (beta * h * h) if inertia else 0.0
+            ab[2, 2 * k + c] = mass[k, c] / (beta * h * h) if inertia else 0.0
     for i in range(n):
         ka = s * kax[i] + cs * ch.c_ax[i]
         kp = s * ch.k_psi[i] + cs * ch.c_psi[i]
@@ -329,18 +329,30 @@ def _assemble(ab, rhs, res, kax, ktan, ch, fixed, sc, h):  # pragma: no cover - 
 
 
 @numba.njit(**_JIT)
-def _step(st, trial, t1, h, ch, wall, load, sc):  # pragma: no cover - compiled
+def _step_work(ch):  # pragma: no cover - compiled
+    """Work arrays for the chain ``ch``."""
+    nf = ch.mass.size
+    mass = np.empty((nf, 2))
+    mass[:, 0] = ch.mass
+    mass[:, 1] = ch.mass_psi
+    return StepWork(mass, np.empty(nf), np.empty(nf - 1), np.empty((nf, 2, 2)), np.zeros((nf, 2)),
+                    np.zeros(nf, dtype=np.bool_), np.zeros(nf, dtype=np.bool_),
+                    np.empty((5, 2 * nf)), np.empty(2 * nf), np.empty((nf, 2)))
+
+
+@numba.njit(**_JIT)
+def _step(st, trial, t1, h, ch, wall, load, sc, work):  # pragma: no cover - compiled
     """One implicit step t1 - h -> t1 from ``st`` into ``trial``.
 
     Returns (Newton converged, Newton iterations done).
     """
     nf = st.x.shape[0]
-    n = ch.kind.size
+    cap, kax, ktan, ab, rhs, res = work.cap, work.kax, work.ktan, work.ab, work.rhs, work.res
+    prev_dir, forced, released = work.prev_dir, work.forced, work.released
     f_load = load.area * _profile(t1, load.p_t, load.p_v)
     trial.fext[:, :] = 0.0
     trial.fext[0, 0] = f_load
     trial.fext[0, 1] = load.ratio * f_load
-    cap = np.empty(nf)
     for k in range(nf):
         ov = _overlap(wall, k, st.x[k, 0])
         cap[k] = (_weakened(wall.q_s, wall.q_k, wall.d_c, st.slip[k], st.stuck[k]) * ov
@@ -349,27 +361,22 @@ def _step(st, trial, t1, h, ch, wall, load, sc):  # pragma: no cover - compiled
     scale_ref = max(abs(f_load) * (1.0 + load.ratio), 1e-12)
     for k in range(nf):
         scale_ref = max(scale_ref, abs(st.fint[k, 0]), abs(st.fint[k, 1]))
-    kax = np.empty(n)
-    ktan = np.empty((nf, 2, 2))
-    prev_dir = np.zeros((nf, 2))
-    forced = np.zeros(nf, dtype=np.bool_)
-    released = np.zeros(nf, dtype=np.bool_)
-    ab = np.empty((5, 2 * nf))
-    rhs = np.empty(2 * nf)
-    res = np.empty((nf, 2))
+    prev_dir[:, :] = 0.0
+    forced[:] = False
+    released[:] = False
     for it in range(sc.max_newton):
         _kinematics(st, trial, sc, h)
         _forces(trial, kax, ch)
         _friction(st.anchor, cap, sc.k_pen, ktan, trial)
         _hold_reversing(st.anchor, cap, sc.k_pen, ktan, trial, prev_dir, forced, released)
-        norm = _residual(st, trial, ch, wall.fixed, sc, res)
+        norm = _residual(st, trial, work.mass, wall.fixed, sc, res)
         if not math.isfinite(norm):
             return False, it + 1
         if norm <= 1e-10 * scale_ref + 1e-15:
             if not _release_violated(cap, trial, forced, released):
                 return True, it + 1
             continue
-        _assemble(ab, rhs, res, kax, ktan, ch, wall.fixed, sc, h)
+        _assemble(ab, rhs, res, kax, ktan, work.mass, ch, wall.fixed, sc, h)
         if not _band_solve(ab, rhs):
             return False, it + 1
         for k in range(nf):
@@ -437,6 +444,7 @@ def _run(times, st, ch, wall, load, sc, out, check_extraction,
     trial = StepState(np.empty_like(st.x), np.empty_like(st.x), np.empty_like(st.x),
                       np.empty_like(st.x), np.empty_like(st.x), np.empty_like(st.x),
                       np.empty_like(st.x), np.empty_like(st.stuck), st.slip)
+    work = _step_work(ch)
     steps = 0
     newton = 0
     cuts = 0
@@ -449,7 +457,7 @@ def _run(times, st, ch, wall, load, sc, out, check_extraction,
         while t < t1 - 1e-12 * (t1 - t0):
             h = (t1 - t0) / sub
             tn1 = min(t + h, t1)
-            ok, its = _step(st, trial, tn1, tn1 - t, ch, wall, load, sc)
+            ok, its = _step(st, trial, tn1, tn1 - t, ch, wall, load, sc, work)
             newton += its
             if not ok:
                 cuts += 1
