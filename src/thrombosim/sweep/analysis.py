@@ -1,0 +1,439 @@
+"""What a sweep says: outcome probabilities with confidence intervals, and sensitivity.
+
+Works on the results ``xarray.Dataset`` of a sweep: an ``outcome`` variable (0 stuck,
+1 extracted whole, 2 fragmented, -1 failed) over one dimension per varied field (a grid
+sweep, ``kind = "grid"``) or over ``sample`` with the sampled fields as variables (a sample
+sweep, ``kind = "sample"``), and the summary quantities as float variables.
+
+- :func:`outcome_probabilities`: P(stuck), P(extracted whole), P(fragmented), P(failed)
+  with Wilson score intervals, over all cases or marginalised over chosen grid dimensions.
+- :func:`sensitivity`: which sampled field decides an output, as first-order indices
+  estimated from the given sample (any random or Latin-hypercube sample will do), or the
+  moment-independent delta of Borgonovo through SALib.
+
+Results are plain dicts (strict JSON with :func:`thrombosim.cli_common.dumps`) or Datasets.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import warnings
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+
+from thrombosim.errors import ParameterError
+
+logger = logging.getLogger(__name__)
+
+#: outcome code -> class name, in the order the results list them
+OUTCOME_CLASSES: dict[int, str] = {0: "stuck", 1: "extracted", 2: "fragmented", -1: "failed"}
+#: class name -> readable label
+OUTCOME_LABELS: dict[str, str] = {"stuck": "stuck", "extracted": "extracted whole",
+                                  "fragmented": "fragmented", "failed": "failed"}
+#: the float outputs of a sweep whose sensitivity can be asked for, besides ``outcome``
+FLOAT_OUTPUTS = ("max_von_mises_stress_kPa", "max_elongation_mm", "max_strain",
+                 "extraction_time_s", "safety_factor", "peak_suction_force_N",
+                 "resistive_force_N", "slip_onset_force_N")
+DEFAULT_CONFIDENCE = 0.95
+SENSITIVITY_METHODS = ("first-order", "delta")
+
+
+# --------------------------------------------------------------------------- helpers
+
+def sweep_kind(ds: Any) -> str:
+    """``"grid"`` or ``"sample"``: the ``kind`` attribute, or guessed from the dimensions."""
+    kind = str(ds.attrs.get("kind", "")).strip().lower()
+    if kind in ("grid", "sample"):
+        return kind
+    return "sample" if "sample" in ds["outcome"].dims else "grid"
+
+
+def varied_fields(ds: Any) -> list[str]:
+    """The varied fields of a sweep: grid dimensions, or the sampled variables."""
+    if "outcome" not in ds:
+        raise ParameterError("results", sorted(ds.data_vars), "a sweep results Dataset "
+                             "with an 'outcome' variable")
+    if sweep_kind(ds) == "grid":
+        return [str(d) for d in ds["outcome"].dims]
+    skip = {"outcome", *FLOAT_OUTPUTS}
+    return [str(name) for name, var in ds.data_vars.items()
+            if name not in skip and var.dims == ("sample",)
+            and np.issubdtype(var.dtype, np.number)]
+
+
+def field_units(ds: Any, name: str) -> str:
+    """The ``units`` attribute of a field or output (``""`` when dimensionless or absent)."""
+    units = str(ds[name].attrs.get("units", "")).strip()
+    return "" if units in ("1", "-", "dimensionless") else units
+
+
+def _check_names(names: Iterable[str], available: Sequence[str], what: str) -> None:
+    bad = [n for n in names if n not in available]
+    if bad:
+        raise ParameterError(what, ", ".join(bad), "one of: " + ", ".join(available),
+                             hint="unknown " + ("names" if len(bad) > 1 else "name"))
+
+
+def wilson_interval(count: Any, n: Any, confidence: float = DEFAULT_CONFIDENCE
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Wilson score interval of a binomial proportion (vectorised).
+
+    Parameters
+    ----------
+    count : array_like
+        Successes [-].
+    n : array_like
+        Trials [-]; where ``n == 0`` the interval is NaN.
+    confidence : float
+        Two-sided confidence level, e.g. 0.95.
+
+    Returns
+    -------
+    low, high : ndarray
+        Bounds of the interval [-].
+    """
+    from scipy.stats import norm
+
+    if not 0 < confidence < 1:
+        raise ParameterError("confidence", confidence, "0 < confidence < 1")
+    k = np.asarray(count, dtype=float)
+    n = np.asarray(n, dtype=float)
+    z = float(norm.ppf(0.5 + confidence / 2))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = k / n
+        denom = 1.0 + z * z / n
+        centre = (p + z * z / (2 * n)) / denom
+        half = z / denom * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+        low, high = centre - half, centre + half
+    low = np.where(n > 0, np.clip(low, 0.0, 1.0), np.nan)
+    high = np.where(n > 0, np.clip(high, 0.0, 1.0), np.nan)
+    return low, high
+
+
+def _outcome_codes(ds: Any):
+    """The outcome as a float DataArray: NaN where it is no known code (not yet computed)."""
+    codes = ds["outcome"].astype(float)
+    known = codes.isin(list(OUTCOME_CLASSES))
+    return codes.where(known)
+
+
+# --------------------------------------------------------------------------- probabilities
+
+def outcome_probabilities(ds: Any, over: Sequence[str] | None = None,
+                          confidence: float = DEFAULT_CONFIDENCE) -> Any:
+    """Probabilities of the outcome classes with Wilson score confidence intervals.
+
+    For a sample sweep the probabilities are over the samples (the sampled distributions).
+    For a grid sweep they are over the grid points of the dimensions in ``over`` (each
+    point weighted equally), per value of the other dimensions.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Sweep results with an ``outcome`` variable.
+    over : sequence of str, optional
+        Grid dimensions to marginalise over (default: all of them; ignored for samples).
+    confidence : float
+        Two-sided confidence level of the intervals (default 0.95).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``probability``, ``ci_low``, ``ci_high`` and ``count`` over ``outcome_class``
+        (stuck, extracted, fragmented, failed) and the kept dimensions, ``cases`` (the cases
+        counted) and ``missing`` (entries with no known outcome, e.g. not yet computed).
+        Attributes: ``confidence_level``, ``interval`` and ``marginalised_over``.
+    """
+    import xarray as xr
+
+    codes = _outcome_codes(ds)
+    dims = list(codes.dims)
+    if sweep_kind(ds) == "sample" or over is None:
+        over = dims
+    else:
+        _check_names(over, dims, "over")
+    over = list(over)
+    counts = xr.concat([(codes == code).sum(over) for code in OUTCOME_CLASSES],
+                       dim="outcome_class")
+    counts = counts.assign_coords(outcome_class=list(OUTCOME_CLASSES.values()))
+    cases = codes.notnull().sum(over)
+    missing = codes.isnull().sum(over)
+    low, high = wilson_interval(counts.values, cases.values, confidence)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        prob = counts / cases.where(cases > 0)
+    out = xr.Dataset({
+        "probability": prob.assign_attrs(units="1", long_name="probability of the outcome"),
+        "ci_low": counts.copy(data=low).assign_attrs(
+            units="1", long_name=f"lower bound of the {confidence:g} Wilson interval"),
+        "ci_high": counts.copy(data=high).assign_attrs(
+            units="1", long_name=f"upper bound of the {confidence:g} Wilson interval"),
+        "count": counts.astype(np.int64).assign_attrs(long_name="cases with the outcome"),
+        "cases": cases.astype(np.int64).assign_attrs(long_name="cases with a known outcome"),
+        "missing": missing.astype(np.int64).assign_attrs(long_name="entries without outcome"),
+    })
+    out.attrs = {"confidence_level": float(confidence), "interval": "Wilson score",
+                 "marginalised_over": " ".join(over), "kind": sweep_kind(ds)}
+    return out
+
+
+def probabilities_to_dict(prob: Any) -> dict:
+    """A JSON-ready dict of :func:`outcome_probabilities` marginalised over every dimension.
+
+    Returns
+    -------
+    dict
+        ``{"confidence_level", "interval", "cases", "missing", "outcomes": {class: {
+        "label", "count", "probability", "ci_low", "ci_high"}}}``.
+    """
+    if prob["cases"].ndim:
+        raise ParameterError("over", prob.attrs.get("marginalised_over", ""),
+                             "all dimensions of the sweep (a single set of probabilities)")
+    outcomes = {}
+    for name in prob["outcome_class"].values.tolist():
+        row = prob.sel(outcome_class=name)
+        outcomes[name] = {"label": OUTCOME_LABELS[name], "count": int(row["count"]),
+                          "probability": float(row["probability"]),
+                          "ci_low": float(row["ci_low"]), "ci_high": float(row["ci_high"])}
+    return {"confidence_level": prob.attrs["confidence_level"],
+            "interval": prob.attrs["interval"], "cases": int(prob["cases"]),
+            "missing": int(prob["missing"]), "outcomes": outcomes}
+
+
+# --------------------------------------------------------------------------- sensitivity
+
+def default_bins(n: int) -> int:
+    """Equal-frequency bins of the given-data estimator: about sqrt(n / 5), 2 to 50."""
+    return int(min(50, max(2, round(math.sqrt(n / 5.0)))))
+
+
+def _bin_index(x: np.ndarray, bins: int) -> np.ndarray:
+    """Equal-frequency bin of each sample (by rank, ties broken by order)."""
+    ranks = np.argsort(np.argsort(x, kind="stable"), kind="stable")
+    return (ranks * bins) // len(x)
+
+
+def first_order_index(x: np.ndarray, y: np.ndarray, bins: int) -> float:
+    """Bias-corrected first-order index Var(E[Y | X]) / Var(Y) from a given sample.
+
+    The conditional means are taken over equal-frequency bins of ``x`` (the given-data
+    estimator of Plischke, Borgonovo and Smith 2013). The raw ratio of the between-bin to
+    the total sum of squares is biased upwards by about ``(bins - 1) / (n - 1)`` for an
+    input with no effect; the correction used (epsilon-squared of the analysis of variance)
+    removes that bias, so an inert input scores about 0 (it may be slightly negative).
+
+    Parameters
+    ----------
+    x : ndarray
+        Input samples, shape ``(n,)``.
+    y : ndarray
+        Output samples, shape ``(n,)`` or ``(n, k)`` for a vector output (one-hot classes):
+        the index is then the ratio of the summed variances.
+    bins : int
+        Number of equal-frequency bins.
+
+    Returns
+    -------
+    float
+        The index [-]; 0 when ``y`` does not vary.
+    """
+    y = np.asarray(y, dtype=float).reshape(len(x), -1)
+    n = len(x)
+    idx = _bin_index(np.asarray(x, dtype=float), bins)
+    total = float(np.sum((y - y.mean(axis=0)) ** 2))
+    if total <= 0.0 or n <= bins:
+        return 0.0
+    within = 0.0
+    for b in range(bins):
+        yb = y[idx == b]
+        if len(yb):
+            within += float(np.sum((yb - yb.mean(axis=0)) ** 2))
+    return 1.0 - (n - 1) / (n - bins) * within / total
+
+
+def _output_matrix(ds: Any, output: str) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Output samples (one-hot classes for ``outcome``) and the mask of usable samples."""
+    values = np.asarray(ds[output].values, dtype=float)
+    if output == "outcome":
+        ok = np.isin(values, list(OUTCOME_CLASSES))
+        classes = [c for c in OUTCOME_CLASSES if np.any(values[ok] == c)]
+        y = np.stack([(values == c).astype(float) for c in classes], axis=1)
+        return y, ok, [OUTCOME_CLASSES[c] for c in classes]
+    ok = np.isfinite(values)
+    return values[:, None], ok, [output]
+
+
+def sensitivity(ds: Any, output: str = "outcome", method: str = "first-order",
+                fields: Sequence[str] | None = None, bins: int | None = None,
+                resamples: int = 200, confidence: float = DEFAULT_CONFIDENCE,
+                seed: int = 0) -> dict:
+    """Which sampled field decides ``output``: sensitivity indices from a sample sweep.
+
+    ``method="first-order"`` (default) gives the first-order (main-effect) index
+    Var(E[Y | X_i]) / Var(Y) of each field from the given sample by equal-frequency binning
+    with a bias correction (:func:`first_order_index`), so that a field with no effect
+    scores about 0. For ``outcome`` the output is the one-hot vector of the classes, so the
+    index is the share of the outcome's variance (Gini impurity) explained by the field
+    alone. This estimator needs no special sampling plan and works on a categorical output,
+    which the moment-independent delta (built on a kernel density of Y) does not handle
+    well. ``method="delta"`` gives Borgonovo's delta through ``SALib.analyze.delta`` for a
+    float output (needs the ``sweep`` extra).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Results of a sample sweep (dimension ``sample``, the sampled fields as variables).
+    output : str
+        ``"outcome"`` or a float output, e.g. ``"max_von_mises_stress_kPa"``.
+    method : str
+        ``"first-order"`` or ``"delta"``.
+    fields : sequence of str, optional
+        The sampled fields to rank (default: all of them).
+    bins : int, optional
+        Equal-frequency bins (default :func:`default_bins` of the sample size).
+    resamples : int
+        Bootstrap resamples for the confidence intervals.
+    confidence : float
+        Level of the intervals (default 0.95).
+    seed : int
+        Seed of the bootstrap.
+
+    Returns
+    -------
+    dict
+        ``{"output", "method", "samples", "bins", "confidence_level", "classes",
+        "indices": {field: {"index", "ci_low", "ci_high", "units"}}, "ranking"}`` with the
+        fields ranked from the most to the least influential.
+    """
+    if sweep_kind(ds) != "sample":
+        raise ParameterError("results", "a grid sweep", "a sample sweep (dimension "
+                             "'sample') for sensitivity indices",
+                             hint="a grid sweep is read with the window map")
+    if method not in SENSITIVITY_METHODS:
+        raise ParameterError("method", method, " or ".join(SENSITIVITY_METHODS))
+    outputs = ["outcome"] + [o for o in FLOAT_OUTPUTS if o in ds]
+    _check_names([output], outputs, "output")
+    available = varied_fields(ds)
+    fields = list(available if fields is None else fields)
+    _check_names(fields, available, "field")
+    if not fields:
+        raise ParameterError("field", "", "at least one sampled field in the results")
+    y, ok, classes = _output_matrix(ds, output)
+    y = y[ok]
+    x = np.column_stack([np.asarray(ds[f].values, dtype=float)[ok] for f in fields])
+    n = len(y)
+    if n < 10:
+        raise ParameterError("results", f"{n} usable samples of {output}",
+                             "at least 10 samples with a value")
+    bins = default_bins(n) if bins is None else int(bins)
+    if not 2 <= bins < n:
+        raise ParameterError("bins", bins, f"2 <= bins < {n} (the usable samples)")
+    if method == "delta":
+        indices = _salib_delta(x, y, fields, output, resamples, confidence, seed)
+    else:
+        indices = _first_order_all(x, y, fields, bins, resamples, confidence, seed)
+    for f in fields:
+        indices[f]["units"] = field_units(ds, f)
+    ranking = sorted(fields, key=lambda f: -np.nan_to_num(indices[f]["index"], nan=-np.inf))
+    return {"output": output, "method": method, "samples": n,
+            "bins": bins if method == "first-order" else None,
+            "confidence_level": float(confidence), "classes": classes,
+            "indices": indices, "ranking": ranking}
+
+
+def _first_order_all(x: np.ndarray, y: np.ndarray, fields: Sequence[str], bins: int,
+                     resamples: int, confidence: float, seed: int) -> dict:
+    """First-order indices of every column of ``x`` with bootstrap percentile intervals."""
+    rng = np.random.default_rng(seed)
+    n = len(y)
+    boots = [rng.integers(0, n, n) for _ in range(max(0, int(resamples)))]
+    alpha = (1 - confidence) / 2
+    out = {}
+    for j, name in enumerate(fields):
+        s = first_order_index(x[:, j], y, bins)
+        if boots:
+            b = np.array([first_order_index(x[i, j], y[i], bins) for i in boots])
+            low, high = (float(v) for v in np.quantile(b, [alpha, 1 - alpha]))
+        else:
+            low = high = math.nan
+        out[name] = {"index": s, "ci_low": low, "ci_high": high}
+    return out
+
+
+def _salib_delta(x: np.ndarray, y: np.ndarray, fields: Sequence[str], output: str,
+                 resamples: int, confidence: float, seed: int) -> dict:
+    """Borgonovo's delta through SALib, leaving the caller's RNG and warnings untouched."""
+    import inspect
+
+    from thrombosim.engines import import_optional
+
+    if y.shape[1] != 1:
+        raise ParameterError("method", "delta", "first-order for the categorical outcome",
+                             hint="the delta index needs a float output, e.g. "
+                                  "max_von_mises_stress_kPa")
+    delta = import_optional("SALib.analyze.delta", "sweep")
+    problem = {"num_vars": len(fields), "names": list(fields),
+               "bounds": [[float(c.min()), float(c.max())] for c in x.T]}
+    kwargs: dict[str, Any] = {"num_resamples": max(2, int(resamples)),
+                              "conf_level": confidence, "print_to_console": False,
+                              "seed": int(seed) + 1}  # SALib ignores a seed of 0
+    if "method" in inspect.signature(delta.analyze).parameters:
+        kwargs["method"] = "delta"
+    state, fmt = np.random.get_state(), warnings.formatwarning
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = delta.analyze(problem, x, y[:, 0], **kwargs)
+    except (ValueError, RuntimeError, np.linalg.LinAlgError) as exc:
+        raise ParameterError("output", output, "an output that varies across the sample",
+                             hint=f"the delta index could not be estimated: {exc}") from None
+    finally:
+        np.random.set_state(state)
+        warnings.formatwarning = fmt
+    key = "delta_raw" if "delta_raw" in res else "delta"
+    out = {}
+    for j, name in enumerate(fields):
+        d, half = float(res[key][j]), float(res[f"{key}_conf"][j])
+        out[name] = {"index": d, "ci_low": d - half, "ci_high": d + half}
+    return out
+
+
+# --------------------------------------------------------------------------- report
+
+def sweep_report(ds: Any, confidence: float = DEFAULT_CONFIDENCE,
+                 sensitivity_outputs: Sequence[str] = ("outcome",)) -> dict:
+    """The JSON-ready report of a sweep: probabilities, and sensitivity for samples.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Sweep results.
+    confidence : float
+        Level of every interval.
+    sensitivity_outputs : sequence of str
+        Outputs whose sensitivity indices a sample sweep reports.
+
+    Returns
+    -------
+    dict
+        ``{"kind", "fields", "probabilities", "sensitivity"}`` (``sensitivity`` is a mapping
+        output -> result of :func:`sensitivity`, empty for a grid sweep).
+    """
+    kind = sweep_kind(ds)
+    fields = {f: field_units(ds, f) for f in varied_fields(ds)}
+    report: dict[str, Any] = {
+        "kind": kind, "thrombosim_version": ds.attrs.get("thrombosim_version"),
+        "fields": fields,
+        "probabilities": probabilities_to_dict(outcome_probabilities(ds, None, confidence)),
+        "sensitivity": {}}
+    if kind == "grid":
+        report["probabilities"]["weighting"] = "grid points weighted equally"
+    else:
+        for output in sensitivity_outputs:
+            try:
+                report["sensitivity"][output] = sensitivity(ds, output, confidence=confidence)
+            except ParameterError as exc:  # too few samples, or an output with no values
+                report["sensitivity"][output] = {"output": output, "error": str(exc)}
+    return report
