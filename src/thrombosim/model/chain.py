@@ -217,7 +217,8 @@ class ChainModel:
         if np.any(self.c_axial > 0):
             beta = float(np.max(self.c_axial / np.maximum(k_max, 1e-300)))
         zeta = 0.5 * beta * w
-        return 2.0 / w * (math.sqrt(1.0 + zeta * zeta) - zeta)
+        # sqrt(1 + z^2) - z written without cancellation (heavy damping: z >> 1)
+        return 2.0 / w / (math.sqrt(1.0 + zeta * zeta) + zeta)
 
     def suction_force(self, times: np.ndarray) -> np.ndarray:
         """Axial suction force on face 0 at ``times`` [N]."""

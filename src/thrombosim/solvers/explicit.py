@@ -32,7 +32,13 @@ import numpy as np
 
 from thrombosim.errors import CostError, StabilityError
 from thrombosim.model.chain import ChainModel
-from thrombosim.model.materials import spring_force
+from thrombosim.model.materials import (
+    _MIN_STRETCH,
+    LINEAR,
+    MOONEY_RIVLIN,
+    PAPER_SPRING,
+    spring_force,
+)
 from thrombosim.solvers.base import Run, Solver, SolverOptions, SolverOutput, Status, register
 
 logger = logging.getLogger(__name__)
@@ -45,7 +51,7 @@ _MODE_CHANGE = -1
 _TIME_TOL = 1e-6
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _weakened(q_s, q_k, d_c, slip, stuck):  # pragma: no cover - compiled
     """Friction per length after ``slip`` of sliding: linear slip weakening [N/m].
 
@@ -150,10 +156,127 @@ def _mode_changed(circ, z, t, dt):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _single_kind(kind):  # pragma: no cover - compiled
+    """The law code shared by every slice, or -1 when the slices mix law kinds."""
+    k0 = kind[0]
+    for i in range(1, kind.size):
+        if kind[i] != k0:
+            return -1
+    return k0
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _spring_forces(force, u, v, ch, kind):  # pragma: no cover - compiled
+    """Axial slice forces (spring + damper) into ``force[:n]`` [N].
+
+    One branch-free loop per law kind when every slice has the same closed-form law
+    (``kind``, from :func:`_single_kind`), the per-slice dispatch of
+    :func:`~thrombosim.model.materials.spring_force` otherwise (tables, mixed laws). The
+    closed forms are those of ``spring_force``, operation for operation.
+    """
+    n = ch.kind.size
+    length = ch.length
+    area = ch.area
+    if kind == LINEAR:
+        for i in range(n):
+            force[i] = (area * ch.p0[i] * (u[i] - u[i + 1]) / length
+                        + ch.c_ax[i] * (v[i] - v[i + 1]))
+    elif kind == PAPER_SPRING:
+        for i in range(n):
+            force[i] = ch.p0[i] * (u[i] - u[i + 1]) + ch.c_ax[i] * (v[i] - v[i + 1])
+    elif kind == MOONEY_RIVLIN:
+        for i in range(n):
+            lam = 1.0 + (u[i] - u[i + 1]) / length
+            if lam < _MIN_STRETCH:
+                lam = _MIN_STRETCH
+            a = lam - 1.0 / (lam * lam)
+            b = ch.p0[i] + ch.p1[i] / lam
+            force[i] = area * (2.0 * a * b) + ch.c_ax[i] * (v[i] - v[i + 1])
+    else:
+        for i in range(n):
+            j = ch.law_index[i]
+            f, _k = spring_force(u[i] - u[i + 1], length, area, ch.kind[i], ch.p0[i], ch.p1[i],
+                                 ch.table_x, ch.table_y, j, ch.table_n[j])
+            force[i] = f + ch.c_ax[i] * (v[i] - v[i + 1])
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _wall_face(k, ax, cf, mk, inv_mk, u, v, vpsi, stuck, fx, fp, slip, mass, mass_psi, inv_mp,
+               lo, hi, fixed, lc, q_s, q_k, d_c, dt, torsion):  # pragma: no cover - compiled
+    """Advance the velocity of face k held fixed or in contact with the wall.
+
+    ``ax``, ``cf``: axial and circumferential force on the face without the wall [N];
+    ``mk``, ``inv_mk``: its axial mass [kg] and inverse (face 0 includes the coupled face
+    damping); then the face states, masses and wall arrays of the kernel records. Writes
+    v, vpsi, stuck, fx, fp and slip of face k (Coulomb stick/slip, exact within the step).
+    """
+    if fixed[k]:
+        v[k] = 0.0
+        vpsi[k] = 0.0
+        fx[k] = -ax
+        fp[k] = -cf
+        return
+    inv_dt = 1.0 / dt
+    ov = min(hi[k] + u[k], lc) - max(lo[k] + u[k], 0.0)
+    cap = 0.0
+    if ov > 0.0:
+        cap = _weakened(q_s, q_k, d_c, slip[k], stuck[k]) * ov
+    if cap > 0.0:
+        fxs = -(mass[k] * v[k] * inv_dt + ax)
+        fps = -(mass_psi[k] * vpsi[k] * inv_dt + cf)
+        if math.hypot(fxs, fps) <= cap:
+            fx[k] = fxs
+            fp[k] = fps
+            v[k] = 0.0
+            vpsi[k] = 0.0
+            stuck[k] = True
+            slip[k] = 0.0
+            return
+        fx[k], fp[k] = _slip_friction(fxs, fps, cap, mk, mass_psi[k])
+    else:
+        fx[k] = 0.0
+        fp[k] = 0.0
+    stuck[k] = False
+    v[k] = (mass[k] * v[k] + dt * (ax + fx[k])) * inv_mk
+    if torsion:
+        vpsi[k] += dt * (cf + fp[k]) * inv_mp[k]
+    if cap > 0.0:
+        slip[k] += dt * math.sqrt(v[k] * v[k] + vpsi[k] * vpsi[k])
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _first_touching(u, fx, fp, stuck, lo, lc, first, n_free):  # pragma: no cover - compiled
+    """The first face of the wall pass for the step that starts now.
+
+    Faces 1 .. first-1 are off the contact zone: their tributary interval starts at or
+    beyond its end (``lo + u >= L_c``), so their overlap and friction are 0 whatever the
+    rest of the step does. The bound moves back to 1 when any of them came back, and on
+    over faces that have left; a face leaving the pass gets the state of a face without
+    contact (no friction, not stuck). ``n_free`` caps the result (the first fixed face).
+    """
+    back = 0
+    for k in range(1, first):
+        back += lo[k] + u[k] < lc
+    if back:
+        first = 1
+    nf = u.size
+    while first < n_free and first < nf and lo[first] + u[first] >= lc:
+        fx[first] = 0.0
+        fp[first] = 0.0
+        stuck[first] = False
+        first += 1
+    return first
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _explicit_steps(st, ch, wall, load, circ, out, t0, dt, n_sub, n_out, check_extraction,
                     u_limit, io0, sub0):  # pragma: no cover - compiled
     """Integrate output steps io0..n_out-1 of ``n_sub`` sub-steps; rows io0+1..n_out of
     ``out``, starting at sub-step ``sub0`` of row io0 at time t0 [s].
+
+    Per step: the slice forces (one loop per law kind), the free update of the faces that
+    cannot touch the wall in branch-free loops, then face 0 (the load) and the faces that
+    can touch the wall or are fixed, one by one (:func:`_wall_face`), then the positions.
 
     Returns (output step reached, kernel status code, time reached) with the codes of
     :mod:`thrombosim.solvers.base` (0 running, 1 extracted, 2 diverged, 5 left the range)
@@ -163,8 +286,20 @@ def _explicit_steps(st, ch, wall, load, circ, out, t0, dt, n_sub, n_out, check_e
     u, v, psi, vpsi, stuck, fx, fp, slip = st
     n = ch.kind.size
     nf = n + 1
-    force = np.empty(n)
-    shear = np.empty(n)
+    # force[n] = shear[n] = 0: face n has no slice beyond it
+    force = np.zeros(nf)
+    shear = np.zeros(nf)
+    kind = _single_kind(ch.kind)
+    mass, mass_psi, inv_m, inv_mp = ch.mass, ch.mass_psi, ch.inv_m, ch.inv_mp
+    lo, hi, fixed, lc = wall.lo, wall.hi, wall.fixed, wall.lc
+    q_s, q_k, d_c = wall.q_s, wall.q_k, wall.d_c
+    # the faces before the first fixed one may take the free update
+    n_free = nf
+    for k in range(nf):
+        if wall.fixed[k]:
+            n_free = k
+            break
+    first = 1
     t = t0
     seg = 0
     seg_s = 0
@@ -175,7 +310,6 @@ def _explicit_steps(st, ch, wall, load, circ, out, t0, dt, n_sub, n_out, check_e
     s_face = 0.0
     flow = 0.0
     done = False
-    inv_dt = 1.0 / dt
     # without a torque (ratio 0) the circumferential DOFs stay at rest: skip them
     torsion = load.ratio != 0.0
     for k in range(nf):
@@ -209,60 +343,59 @@ def _explicit_steps(st, ch, wall, load, circ, out, t0, dt, n_sub, n_out, check_e
             else:
                 pv, seg = _profile_value(t, load.p_t, load.p_v, seg)
                 f_load = load.area * pv
-            for i in range(n):
-                j = ch.law_index[i]
-                f, _k = spring_force(u[i] - u[i + 1], ch.length, ch.area, ch.kind[i], ch.p0[i],
-                                     ch.p1[i], ch.table_x, ch.table_y, j, ch.table_n[j])
-                force[i] = f + ch.c_ax[i] * (v[i] - v[i + 1])
-                if torsion:
+            first = _first_touching(u, fx, fp, stuck, lo, lc, first, n_free)
+            _spring_forces(force, u, v, ch, kind)
+            if torsion:
+                for i in range(n):
                     shear[i] = (ch.k_psi[i] * (psi[i] - psi[i + 1])
                                 + ch.c_psi[i] * (vpsi[i] - vpsi[i + 1]))
-                else:
-                    shear[i] = 0.0
-            # faces 0, 0 again if the coupled face load is bounded by the cavitation suction
-            # (below), 1, ..., n
+            # face 0: the load; again if the coupled face load is bounded by the cavitation
+            # suction: the face suction is min(s_free + gain q_next, s_cav); if the linear
+            # branch ends above s_cav, the cavity branch (constant load A s_cav) is the
+            # solution (the suction only falls as the face speeds up, gain <= 0)
             v0, vp0, st0, sl0 = v[0], vpsi[0], stuck[0], slip[0]
-            for it in range(nf + 1):
-                k = max(it - 1, 0)
+            for it in range(2):
                 if it == 1:
-                    # the face suction is min(s_free + gain q_next, s_cav): if the linear
-                    # branch ends above s_cav, the cavity branch (constant load A s_cav) is
-                    # the solution (the suction only falls as the face speeds up, gain <= 0)
                     if not (corked and s_free + gain * circ.area * v[0] > circ.s_cav):
-                        continue
+                        break
                     v[0], vpsi[0], stuck[0], slip[0] = v0, vp0, st0, sl0
                     f_load = load.area * circ.s_cav
                     damp0 = 0.0
-                ax = 0.0
-                cf = 0.0
-                if k < n:
-                    ax -= force[k]
-                    cf -= shear[k]
-                if k > 0:
-                    ax += force[k - 1]
-                    cf += shear[k - 1]
-                mk = ch.mass[k]
-                inv_mk = ch.inv_m[k]
-                if k == 0:
-                    ax += f_load
-                    cf += load.ratio * (f_load - damp0 * v0)
-                    if damp0 != 0.0:
-                        mk = ch.mass[0] + dt * damp0
-                        inv_mk = 1.0 / mk
-                if wall.fixed[k]:
+                ax = -force[0] + f_load
+                cf = -shear[0] + load.ratio * (f_load - damp0 * v0)
+                mk = mass[0]
+                inv_mk = inv_m[0]
+                if damp0 != 0.0:
+                    mk = mass[0] + dt * damp0
+                    inv_mk = 1.0 / mk
+                _wall_face(0, ax, cf, mk, inv_mk, u, v, vpsi, stuck, fx, fp, slip, mass, mass_psi,
+                           inv_mp, lo, hi, fixed, lc, q_s, q_k, d_c, dt, torsion)
+            # faces off the wall: no friction, branch-free
+            for k in range(1, first):
+                v[k] = (mass[k] * v[k] + dt * (force[k - 1] - force[k])) * inv_m[k]
+            if torsion:
+                for k in range(1, first):
+                    vpsi[k] += dt * (shear[k - 1] - shear[k]) * inv_mp[k]
+            # faces that can touch the wall, and fixed faces
+            inv_dt = 1.0 / dt
+            for k in range(first, nf):
+                ax = force[k - 1] - force[k]
+                cf = shear[k - 1] - shear[k]
+                if fixed[k]:
                     v[k] = 0.0
                     vpsi[k] = 0.0
                     fx[k] = -ax
                     fp[k] = -cf
                     continue
-                ov = min(wall.hi[k] + u[k], wall.lc) - max(wall.lo[k] + u[k], 0.0)
+                ov = min(hi[k] + u[k], lc) - max(lo[k] + u[k], 0.0)
                 cap = 0.0
                 if ov > 0.0:
-                    cap = _weakened(wall.q_s, wall.q_k, wall.d_c, slip[k], stuck[k]) * ov
+                    cap = _weakened(q_s, q_k, d_c, slip[k], stuck[k]) * ov
                 if cap > 0.0:
-                    fxs = -(ch.mass[k] * v[k] * inv_dt + ax)
-                    fps = -(ch.mass_psi[k] * vpsi[k] * inv_dt + cf)
-                    if math.hypot(fxs, fps) <= cap:
+                    fxs = -(mass[k] * v[k] * inv_dt + ax)
+                    fps = -(mass_psi[k] * vpsi[k] * inv_dt + cf)
+                    # without torsion fps = -0: |f| = |fxs|, the slip is axial
+                    if (math.hypot(fxs, fps) if torsion else abs(fxs)) <= cap:
                         fx[k] = fxs
                         fp[k] = fps
                         v[k] = 0.0
@@ -270,19 +403,24 @@ def _explicit_steps(st, ch, wall, load, circ, out, t0, dt, n_sub, n_out, check_e
                         stuck[k] = True
                         slip[k] = 0.0
                         continue
-                    fx[k], fp[k] = _slip_friction(fxs, fps, cap, mk, ch.mass_psi[k])
+                    if torsion:
+                        fx[k], fp[k] = _slip_friction(fxs, fps, cap, mass[k], mass_psi[k])
+                    else:
+                        fx[k] = cap if fxs > 0 else -cap
+                        fp[k] = 0.0
                 else:
                     fx[k] = 0.0
                     fp[k] = 0.0
                 stuck[k] = False
-                v[k] = (ch.mass[k] * v[k] + dt * (ax + fx[k])) * inv_mk
+                v[k] = (mass[k] * v[k] + dt * (ax + fx[k])) * inv_m[k]
                 if torsion:
-                    vpsi[k] += dt * (cf + fp[k]) * ch.inv_mp[k]
+                    vpsi[k] += dt * (cf + fp[k]) * inv_mp[k]
                 if cap > 0.0:
                     slip[k] += dt * math.sqrt(v[k] * v[k] + vpsi[k] * vpsi[k])
             for k in range(nf):
                 u[k] += dt * v[k]
-                if torsion:
+            if torsion:
+                for k in range(nf):
                     psi[k] += dt * vpsi[k]
             if circ.on:
                 q_next = circ.area * v[0] if corked else 0.0

@@ -20,6 +20,7 @@ import logging
 import math
 import warnings
 from collections.abc import Iterable, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -381,16 +382,18 @@ def _salib_delta(x: np.ndarray, y: np.ndarray, fields: Sequence[str], output: st
                               "seed": int(seed) + 1}  # SALib ignores a seed of 0
     if "method" in inspect.signature(delta.analyze).parameters:
         kwargs["method"] = "delta"
-    state, fmt = np.random.get_state(), warnings.formatwarning
+    # SALib seeds the global RNG and changes the warnings format: restore both
+    state, fmt = np.random.get_state(), warnings.formatwarning  # noqa: NPY002
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
+        with warnings.catch_warnings(record=True) as caught:
             res = delta.analyze(problem, x, y[:, 0], **kwargs)
+        for w in caught:  # bin merges, bias notices: details, not the user's business
+            logger.info("SALib delta: %s", w.message)
     except (ValueError, RuntimeError, np.linalg.LinAlgError) as exc:
         raise ParameterError("output", output, "an output that varies across the sample",
                              hint=f"the delta index could not be estimated: {exc}") from None
     finally:
-        np.random.set_state(state)
+        np.random.set_state(state)  # noqa: NPY002
         warnings.formatwarning = fmt
     key = "delta_raw" if "delta_raw" in res else "delta"
     out = {}
@@ -437,3 +440,57 @@ def sweep_report(ds: Any, confidence: float = DEFAULT_CONFIDENCE,
             except ParameterError as exc:  # too few samples, or an output with no values
                 report["sensitivity"][output] = {"output": output, "error": str(exc)}
     return report
+
+
+# --------------------------------------------------------------------------- reading
+
+RESULT_FILES = ("results.zarr", "results.nc")
+
+
+def results_path(sweep_dir: str | Path) -> Path:
+    """The results store of a sweep folder: ``results.zarr`` if present, else ``results.nc``.
+
+    ``sweep_dir`` may also name a ``.nc`` file or a ``.zarr`` store directly.
+    """
+    path = Path(sweep_dir)
+    if path.suffix in (".nc", ".zarr") and path.exists():
+        return path
+    if not path.is_dir():
+        raise ParameterError("SWEEP_DIR", str(sweep_dir), "a folder written by "
+                             "`thrombosim sweep` (holding results.zarr or results.nc)",
+                             hint="it does not exist" if not path.exists() else "not a folder")
+    for name in RESULT_FILES:
+        if (path / name).exists():
+            return path / name
+    raise ParameterError("SWEEP_DIR", str(sweep_dir), "a folder holding results.zarr or "
+                         "results.nc", hint="neither is there")
+
+
+def open_results(sweep_dir: str | Path) -> Any:
+    """Load the results Dataset of a sweep folder into memory (Zarr first, then NetCDF).
+
+    A Zarr store that cannot be read (``zarr`` not installed, or a store being written)
+    falls back to ``results.nc`` beside it when there is one.
+    """
+    import xarray as xr
+
+    path = results_path(sweep_dir)
+    if path.suffix == ".zarr":
+        try:
+            with xr.open_zarr(path) as ds:
+                return ds.load()
+        except Exception as exc:  # noqa: BLE001 - zarr missing, or an unreadable store
+            nc = path.with_suffix(".nc")
+            if nc.is_file():
+                logger.warning("could not read %s (%s); reading %s", path, exc, nc.name)
+                path = nc
+            else:
+                raise ParameterError("SWEEP_DIR", str(sweep_dir), "a readable results "
+                                     "store", hint=f"{path.name}: {exc} (pip install "
+                                     "'thrombosim[sweep]' for Zarr)") from None
+    try:
+        with xr.open_dataset(path) as ds:
+            return ds.load()
+    except (OSError, ValueError) as exc:
+        raise ParameterError("SWEEP_DIR", str(sweep_dir), "a readable results file",
+                             hint=f"{path.name}: {exc}") from None

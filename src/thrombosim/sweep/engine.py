@@ -1,0 +1,470 @@
+"""Run a sweep: every case through :func:`thrombosim.simulate`, in blocks, on any executor.
+
+Each case is the base case with the varied fields overridden (validated exactly as
+``--set``), run by :func:`thrombosim.simulate`, and reduced to one row of summary
+quantities (:data:`thrombosim.sweep.store.RESULT_VARIABLES` and the outcome). A case whose
+input or run raises a :class:`~thrombosim.errors.ThrombosimError` is recorded as failed
+with its message; the sweep goes on.
+
+Cases are grouped in blocks (about 256 cases: one paper case takes a few milliseconds, so
+one task per case would spend more time in the scheduler than in the physics). Blocks run
+
+- in this process (``workers=1``),
+- on a local pool of processes (:class:`concurrent.futures.ProcessPoolExecutor`), or
+- on a Dask cluster (``scheduler="tcp://HOST:8786"``, :class:`dask.distributed.Client`);
+
+each finished block is written to the result folder's Zarr store at once, so an
+interrupted sweep (Ctrl-C, a lost machine) keeps what it computed and ``resume=True``
+computes only the blocks still missing.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from thrombosim.errors import OutputPathError, ParameterError, ThrombosimError
+from thrombosim.simulation import simulate
+from thrombosim.sweep import store
+from thrombosim.sweep.spec import FieldRef, SweepSpec
+
+logger = logging.getLogger(__name__)
+
+#: In-flight blocks per worker of a local pool or a cluster (bounded submission).
+BLOCKS_IN_FLIGHT_PER_WORKER = 4
+
+
+@dataclass
+class SweepReport:
+    """What a sweep did.
+
+    Attributes
+    ----------
+    output : Path
+        The result folder.
+    n_cases : int
+        Cases of the sweep.
+    n_computed : int
+        Cases computed by this call (the others were done before, ``resume``).
+    n_failed : int
+        Failed cases of the whole sweep.
+    wall_time_s : float
+        Wall time of this call [s].
+    complete : bool
+        All cases are computed (``results.nc`` and ``results.csv`` written).
+    failures : dict
+        Case index -> message of the failed cases.
+    dataset : xarray.Dataset or None
+        The results (complete sweeps).
+    """
+
+    output: Path
+    n_cases: int
+    n_computed: int = 0
+    n_failed: int = 0
+    wall_time_s: float = 0.0
+    complete: bool = False
+    failures: dict[int, str] = field(default_factory=dict)
+    dataset: Any = None
+
+    @property
+    def rate(self) -> float:
+        """Cases computed per second of wall time [1/s]."""
+        return self.n_computed / self.wall_time_s if self.wall_time_s > 0 else float("nan")
+
+
+# ------------------------------------------------------------------------ one block
+
+
+@contextmanager
+def _quiet_case_warnings() -> Iterator[None]:
+    """Silence the per-case warnings of ``simulate`` (the same for thousands of cases)."""
+    log = logging.getLogger("thrombosim")
+    level = log.level
+    log.setLevel(max(level, logging.ERROR))
+    try:
+        yield
+    finally:
+        log.setLevel(level)
+
+
+def summary_row(summary: dict) -> tuple[int, np.ndarray]:
+    """The outcome and the float results of one summary (NaN where ``None``)."""
+    values = np.array([np.nan if summary.get(k) is None else float(summary[k])
+                       for k in store.RESULT_VARIABLES])
+    return store.outcome_of(summary), values
+
+
+def compute_cases(base: dict, name: str, base_dir: str | None, refs: Sequence[FieldRef],
+                  values: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[tuple[int, str]]]:
+    """Simulate the base case with each row of ``values`` applied to the fields ``refs``.
+
+    Parameters
+    ----------
+    base : dict
+        The base case as a raw mapping (:meth:`thrombosim.case.casefile.Case.to_dict`).
+    name : str
+        Name of the base case.
+    base_dir : str or None
+        Folder the base case's relative paths are resolved against.
+    refs : sequence of FieldRef
+        The varied fields.
+    values : ndarray
+        Shape ``(cases, len(refs))``: each case's values [field units].
+
+    Returns
+    -------
+    outcome : ndarray of int8
+        Per case: 0 stuck, 1 extracted whole, 2 fragmented, -1 failed.
+    results : ndarray
+        Shape ``(cases, len(RESULT_VARIABLES))`` [units of the variables]; NaN if failed.
+    failures : list of (int, str)
+        Row within ``values`` and message of each failed case.
+    """
+    from thrombosim.case.casefile import apply_overrides, case_from_dict
+
+    n = len(values)
+    outcome = np.full(n, store.OUTCOME_FAILED, dtype=np.int8)
+    results = np.full((n, len(store.RESULT_VARIABLES)), np.nan)
+    failures: list[tuple[int, str]] = []
+    with _quiet_case_warnings():
+        for i, row in enumerate(values):
+            overrides = {r.key: r.override(v) for r, v in zip(refs, row, strict=True)}
+            try:
+                case = case_from_dict(apply_overrides(base, overrides), name=name,
+                                      base_dir=base_dir)
+                outcome[i], results[i] = summary_row(simulate(case).summary)
+            except ThrombosimError as exc:
+                failures.append((i, f"{type(exc).__name__}: {exc}"))
+    return outcome, results, failures
+
+
+def _warm_up(base) -> None:
+    """Run the base case once here, so that forked workers inherit the compiled kernel."""
+    with _quiet_case_warnings():
+        try:
+            simulate(base)
+        except ThrombosimError:
+            pass
+
+
+def _ignore_sigint() -> None:
+    """Pool initializer: Ctrl-C is handled by the parent, which stops the pool."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+# ------------------------------------------------------------------------ executors
+
+
+Task = tuple[int, np.ndarray]  # block number, values of its cases
+Done = tuple[int, tuple[np.ndarray, np.ndarray, list[tuple[int, str]]]]
+
+
+def _run_serial(tasks: Iterable[Task], args: tuple) -> Iterator[Done]:
+    for j, values in tasks:
+        yield j, compute_cases(*args, values)
+
+
+def _bounded(submit: Callable[[Task], Any], tasks: Iterator[Task], limit: int,
+             wait_one: Callable[[set], tuple[Any, set]]) -> Iterator[Any]:
+    """Keep at most ``limit`` tasks submitted; yield each finished future."""
+    pending: set = set()
+    for task in tasks:
+        pending.add(submit(task))
+        if len(pending) >= limit:
+            done, pending = wait_one(pending)
+            yield from done
+    while pending:
+        done, pending = wait_one(pending)
+        yield from done
+
+
+def _run_pool(tasks: Iterator[Task], args: tuple, workers: int) -> Iterator[Done]:
+    import concurrent.futures as cf
+    import multiprocessing as mp
+
+    # fork: the workers inherit the imported and compiled simulator (no start-up cost)
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                                  initializer=_ignore_sigint)
+    numbers: dict = {}
+
+    def submit(task: Task):
+        fut = pool.submit(compute_cases, *args, task[1])
+        numbers[fut] = task[0]
+        return fut
+
+    def wait_one(pending: set):
+        done, rest = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
+        return done, rest
+
+    try:
+        for fut in _bounded(submit, tasks, workers * BLOCKS_IN_FLIGHT_PER_WORKER, wait_one):
+            yield numbers.pop(fut), fut.result()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def connect(address: str):
+    """A :class:`dask.distributed.Client` of the scheduler at ``address``.
+
+    Raises
+    ------
+    ParameterError
+        The scheduler cannot be reached (names ``--scheduler``).
+    """
+    from thrombosim.engines import import_optional
+
+    distributed = import_optional("distributed", "sweep", "Dask distributed")
+    try:
+        return distributed.Client(address, timeout=20, set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ParameterError("--scheduler", address, "the address of a running Dask "
+                             "scheduler, e.g. tcp://HOST:8786",
+                             hint=f"{type(exc).__name__}: {exc}") from None
+
+
+def _run_dask(tasks: Iterator[Task], args: tuple, client) -> Iterator[Done]:
+    from distributed import wait
+
+    workers = max(1, sum(client.nthreads().values()))
+    [base_future] = client.scatter([args[0]], broadcast=True)
+    numbers: dict = {}
+    submitted: list = []
+
+    def submit(task: Task):
+        fut = client.submit(compute_cases, base_future, *args[1:], task[1], pure=False)
+        numbers[fut] = task[0]
+        submitted.append(fut)
+        return fut
+
+    def wait_one(pending: set):
+        result = wait(pending, return_when="FIRST_COMPLETED")
+        return result.done, set(result.not_done)
+
+    try:
+        for fut in _bounded(submit, tasks, workers * BLOCKS_IN_FLIGHT_PER_WORKER, wait_one):
+            try:
+                yield numbers.pop(fut), fut.result()
+            finally:
+                fut.release()
+    finally:
+        client.cancel([f for f in submitted if not f.done()])
+
+
+# ---------------------------------------------------------------------- the sweep
+
+
+def default_workers() -> int:
+    """Processes of a local sweep: the cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _same_sweep(ds_attrs: dict, spec: SweepSpec, base_toml: str, version: str) -> str:
+    """Why the stored sweep differs from ``spec`` ('' if it is the same)."""
+    import tomllib
+
+    stored = tomllib.loads(ds_attrs.get("sweep_spec", ""))
+    for key in ("case", "preset"):
+        stored.get("sweep", {}).pop(key, None)
+    if stored != tomllib.loads(spec.to_toml(with_source=False)):
+        return "its sweep specification differs"
+    if ds_attrs.get("base_case_toml") != base_toml:
+        return "its base case differs"
+    if ds_attrs.get("thrombosim_version") != version:
+        return f"it was computed by thrombosim {ds_attrs.get('thrombosim_version')}"
+    return ""
+
+
+def prepare_output(spec: SweepSpec, output: str | Path, base_toml: str, *,
+                   overwrite: bool = False, resume: bool = False,
+                   inputs: Sequence[str | Path] = ()) -> bool:
+    """Check the result folder before anything is computed; True if a sweep continues.
+
+    A previous sweep at ``output`` is continued with ``resume`` (same spec, base case and
+    version, else refused), replaced with ``overwrite``, and refused otherwise; any other
+    folder follows :func:`thrombosim.output.policy.check_output_dir`.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+    output : str or Path
+        The result folder.
+    base_toml : str
+        The base case as TOML text.
+    overwrite, resume : bool
+        The ``--overwrite`` and ``--resume`` options.
+    inputs : sequence of path
+        Files the sweep reads (never in the output folder).
+
+    Returns
+    -------
+    bool
+        True: continue the sweep stored at ``output``.
+    """
+    from thrombosim import __version__
+    from thrombosim.output.policy import check_output_dir, result_command
+
+    if resume and overwrite:
+        raise ParameterError("--resume", True, "either --resume or --overwrite",
+                             hint="--resume continues a sweep, --overwrite replaces it")
+    target = Path(output)
+    previous = target.is_dir() and result_command(target) == "sweep"
+    if previous and not (resume or overwrite):
+        raise OutputPathError("--output", str(output), "a new folder, --resume to continue "
+                              "this sweep or --overwrite to replace it",
+                              hint="it holds a result of 'thrombosim sweep'")
+    check_output_dir(output, "sweep", overwrite or (resume and previous), inputs)
+    if not (resume and previous):
+        return False
+    if not (target / store.ZARR_NAME).is_dir():
+        raise OutputPathError("--output", str(output), "a sweep folder with results.zarr",
+                              hint="its store is missing; use --overwrite")
+    import xarray as xr
+
+    try:
+        with xr.open_zarr(target / store.ZARR_NAME, consolidated=False) as ds:
+            attrs = dict(ds.attrs)
+    except Exception as exc:  # noqa: BLE001 - a damaged store: say so, never crash
+        raise OutputPathError("--output", str(output), "a readable sweep store",
+                              hint=f"results.zarr cannot be read ({exc}); use --overwrite"
+                              ) from None
+    why = _same_sweep(attrs, spec, base_toml, __version__)
+    if why:
+        raise ParameterError("--resume", str(output), "a sweep of the same specification, "
+                             "base case and version", hint=f"{why}; use another folder or "
+                             "--overwrite")
+    return True
+
+
+def _create(spec: SweepSpec, output: Path, base_toml: str, values, block_cases: int, *,
+            overwrite: bool, inputs: Sequence[str | Path]) -> None:
+    from thrombosim import __version__
+    from thrombosim.output.policy import atomic_output_dir
+
+    ds = store.skeleton(spec, base_toml, __version__,
+                        values if spec.kind == "sample" else None)
+    with atomic_output_dir(output, "sweep", overwrite, inputs) as tmp:
+        store.create_store(tmp, ds, store.block_shape(spec.shape, block_cases))
+        (tmp / store.SPEC_NAME).write_text(spec.to_toml(), encoding="utf-8")
+        (tmp / store.CASE_NAME).write_text(base_toml, encoding="utf-8")
+
+
+def run_spec(spec: SweepSpec, output: str | Path, *, workers: int | None = None,
+             scheduler: str | Any | None = None, resume: bool = False,
+             overwrite: bool = False, inputs: Sequence[str | Path] = (),
+             block_cases: int | None = None, progress: Callable[[int], None] | None = None,
+             on_block: Callable[[np.ndarray], None] | None = None,
+             on_start: Callable[[int, int], None] | None = None) -> SweepReport:
+    """Run (or continue) the sweep ``spec`` into the result folder ``output``.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The validated sweep.
+    output : str or Path
+        Result folder (shared output policy, command ``sweep``).
+    workers : int, optional
+        Local processes (default: the usable cores; 1 = in this process).
+    scheduler : str or dask.distributed.Client, optional
+        Run on this Dask cluster instead (address ``tcp://HOST:8786`` or a client).
+    resume : bool
+        Continue the sweep stored at ``output`` (the blocks already written are kept).
+    overwrite : bool
+        Replace a previous sweep at ``output``.
+    inputs : sequence of path
+        Files the sweep reads (never in the output folder).
+    block_cases : int, optional
+        Cases per block of a new sweep (default :data:`store.DEFAULT_BLOCK_CASES`, fewer
+        for small sweeps so that every worker gets several blocks).
+    progress : callable, optional
+        Called with the number of cases just finished.
+    on_block : callable, optional
+        Called with the flat case indices of each block once it is written.
+    on_start : callable, optional
+        Called with ``(cases to compute, cases of the sweep)`` before computing.
+
+    Returns
+    -------
+    SweepReport
+    """
+    from thrombosim import __version__  # noqa: F401 - version recorded by the store
+
+    t0 = time.perf_counter()
+    base = spec.load_base()
+    base_toml = base.to_toml()
+    inputs = list(inputs) + ([base.table_file()] if base.table_file() else [])
+    output = Path(output)
+    values = spec.sample_values() if spec.kind == "sample" else None
+    n_local = workers if workers is not None else default_workers()
+    if isinstance(n_local, bool) or not isinstance(n_local, int) or n_local < 1:
+        raise ParameterError("--workers", workers, "a whole number >= 1")
+    continuing = prepare_output(spec, output, base_toml, overwrite=overwrite, resume=resume,
+                                inputs=inputs)
+    from thrombosim.engines import import_optional
+
+    import_optional("zarr", "sweep", "the sweep store")
+    if not continuing:
+        if block_cases is None:
+            spread = max(1, -(-spec.n_cases // (max(n_local, 2) * 8)))
+            block_cases = min(store.DEFAULT_BLOCK_CASES, spread)
+        _create(spec, output, base_toml, values, block_cases, overwrite=overwrite,
+                inputs=inputs)
+    group = store.open_group(output)
+    all_blocks = store.blocks(spec.shape, store.chunk_shape(group))
+    done = store.done_blocks(group, all_blocks)
+    todo = [j for j in range(len(all_blocks)) if j not in done]
+    grid = spec.grid_values() if spec.kind == "grid" else values
+    flat = {j: store.block_indices(spec.shape, all_blocks[j]) for j in todo}
+    report = SweepReport(output, spec.n_cases)
+    if on_start is not None:
+        on_start(sum(len(flat[j]) for j in todo), spec.n_cases)
+    tasks = ((j, grid[flat[j]]) for j in todo)
+    args = (base.to_dict(), base.name, base.base_dir, spec.fields)
+    client = None
+    if scheduler is not None:
+        client = connect(scheduler) if isinstance(scheduler, str) else scheduler
+        results = _run_dask(tasks, args, client)
+    elif n_local == 1 or len(todo) <= 1:
+        results = _run_serial(tasks, args)
+    else:
+        _warm_up(base)
+        results = _run_pool(tasks, args, min(n_local, len(todo)))
+    try:
+        for j, (outcome, rows, failed) in results:
+            idx = flat.pop(j)
+            store.append_failures(output, [(idx[i], msg) for i, msg in failed])
+            store.write_block(group, all_blocks[j], outcome, rows)
+            report.n_computed += len(idx)
+            if progress is not None:
+                progress(len(idx))
+            if on_block is not None:
+                on_block(idx)
+    finally:
+        results.close()
+        if client is not None and isinstance(scheduler, str):
+            client.close()
+        report.wall_time_s = time.perf_counter() - t0
+    ds = store.load_dataset(output)
+    report.failures = store.read_failures(output)
+    report.n_failed = int(np.sum(ds["outcome"].values == store.OUTCOME_FAILED))
+    report.complete = store.is_complete(ds)
+    if report.complete:
+        store.export(ds, output)
+        report.dataset = ds
+    report.wall_time_s = time.perf_counter() - t0
+    return report

@@ -1,0 +1,155 @@
+"""Command line of the sweep analysis: ``thrombosim window`` and ``thrombosim sweep-report``.
+
+Registered by :func:`add_parsers`. Both commands only read a sweep folder (its
+``results.zarr`` or ``results.nc``); their outputs are single files written through the
+shared output policy (an existing file is replaced only with ``--overwrite``). Only the
+standard library and light modules are imported here; numpy, xarray and matplotlib are
+imported by the handlers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from thrombosim import cli_common
+from thrombosim.errors import ParameterError
+
+
+def add_window_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add ``thrombosim window``: the operating-window map of a grid sweep as a PNG."""
+    p = subparsers.add_parser(
+        "window", help="operating-window map (stuck / extracted whole / fragmented) of a "
+                       "grid sweep over two fields, as a PNG",
+        description="Colour the grid of a sweep over two of its fields by the outcome (stuck, "
+                    "extracted whole, fragmented) and draw the boundaries between them. "
+                    "The other varied fields are held at a grid value (--at) or, if not "
+                    "given, marginalised: the map then shows the most probable outcome, "
+                    "paler where it is less certain.")
+    p.add_argument("sweep_dir", metavar="SWEEP_DIR",
+                   help="folder written by `thrombosim sweep` (results.zarr or results.nc)")
+    p.add_argument("--x", required=True, metavar="FIELD", help="field on the horizontal axis")
+    p.add_argument("--y", required=True, metavar="FIELD", help="field on the vertical axis")
+    p.add_argument("--at", action="append", default=[], metavar="FIELD=VALUE",
+                   help='hold another varied field at a grid value, e.g. --at '
+                        'clot.length="20 mm" (repeatable)')
+    p.add_argument("--mark", action="append", default=[], metavar="FIELD=VALUE",
+                   help='mark the current design, e.g. --mark suction.pressure="60 kPa" '
+                        "--mark clot.length=\"20 mm\" (repeatable)")
+    p.add_argument("--title", help="figure title")
+    cli_common.add_output_arguments(p, what="PNG file to write (required)")
+    p.set_defaults(func=cmd_window)
+    return p
+
+
+def add_report_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add ``thrombosim sweep-report``: outcome probabilities (and sensitivity) as JSON."""
+    p = subparsers.add_parser(
+        "sweep-report", help="outcome probabilities with confidence intervals (and "
+                             "sensitivity indices of a sample sweep) as JSON",
+        description="Print P(stuck), P(extracted whole), P(fragmented) and P(failed) of a "
+                    "sweep with Wilson score intervals and, for a sample sweep, the "
+                    "first-order sensitivity index of each sampled field (which field "
+                    "decides the outcome), as strict JSON.")
+    p.add_argument("sweep_dir", metavar="SWEEP_DIR",
+                   help="folder written by `thrombosim sweep` (results.zarr or results.nc)")
+    p.add_argument("--confidence", default="0.95",
+                   help="level of the confidence intervals (default 0.95)")
+    p.add_argument("--sensitivity", action="append", default=None, metavar="OUTPUT",
+                   help="output whose sensitivity a sample sweep reports (default: outcome; "
+                        "repeatable, e.g. max_von_mises_stress_kPa)")
+    cli_common.add_output_arguments(p, what="also write the report to this JSON file")
+    p.set_defaults(func=cmd_sweep_report)
+    return p
+
+
+def add_parsers(subparsers: Any) -> None:
+    """Register both commands (hook of ``thrombosim.cli.EXTENSIONS``)."""
+    add_window_parser(subparsers)
+    add_report_parser(subparsers)
+
+
+def parse_assignments(items: list[str], option: str) -> dict[str, str]:
+    """``["a.b=1 mm", ...]`` -> ``{"a.b": "1 mm"}``; a malformed item is a ParameterError."""
+    out: dict[str, str] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        key, value = key.strip(), value.strip().strip("'\"")
+        if not sep or not key or not value:
+            raise ParameterError(option, item, "FIELD=VALUE, e.g. clot.length=\"20 mm\"")
+        if key in out:
+            raise ParameterError(option, item, f"each field once ({key} is given twice)")
+        out[key] = value
+    return out
+
+
+def _confidence(raw: str) -> float:
+    try:
+        value = float(raw)
+    except ValueError:
+        value = float("nan")
+    if not 0 < value < 1:
+        raise ParameterError("--confidence", raw, "a number with 0 < value < 1, e.g. 0.95")
+    return value
+
+
+def cmd_window(args: argparse.Namespace) -> int:
+    """Handler of ``thrombosim window``."""
+    from thrombosim.output.policy import atomic_output_file, check_output_file
+    from thrombosim.sweep.analysis import (
+        OUTCOME_CLASSES,
+        OUTCOME_LABELS,
+        open_results,
+        results_path,
+    )
+    from thrombosim.sweep.window import plot_window, window_map
+
+    if not args.output:
+        raise ParameterError("--output", None, "a PNG file name, e.g. -o window.png")
+    at = parse_assignments(args.at, "--at")
+    mark = parse_assignments(args.mark, "--mark")
+    inputs = [results_path(args.sweep_dir)]
+    check_output_file(args.output, args.overwrite, inputs)
+    ds = open_results(args.sweep_dir)
+    win = window_map(ds, args.x, args.y, at=at, mark=mark)
+    with atomic_output_file(args.output, args.overwrite, inputs) as tmp:
+        plot_window(win, tmp, title=args.title)
+    counts = {OUTCOME_LABELS[name]: int((win.region == code).sum())
+              for code, name in OUTCOME_CLASSES.items()}
+    counts["without result"] = int((win.region == -2).sum())
+    shown = ", ".join(f"{n} {k}" for k, n in counts.items() if n)
+    print(f"wrote {args.output}: {win.region.size} points ({shown})")
+    return 0
+
+
+def cmd_sweep_report(args: argparse.Namespace) -> int:
+    """Handler of ``thrombosim sweep-report``."""
+    from thrombosim.output.policy import atomic_output_file, check_output_file
+    from thrombosim.sweep.analysis import (
+        FLOAT_OUTPUTS,
+        open_results,
+        results_path,
+        sweep_kind,
+        sweep_report,
+        varied_fields,
+    )
+
+    confidence = _confidence(args.confidence)
+    inputs = [results_path(args.sweep_dir)]
+    if args.output:
+        check_output_file(args.output, args.overwrite, inputs)
+    ds = open_results(args.sweep_dir)
+    outputs = args.sensitivity or ["outcome"]
+    varied_fields(ds)  # checks that the Dataset holds sweep results
+    if sweep_kind(ds) == "sample":
+        known = ["outcome"] + [o for o in FLOAT_OUTPUTS if o in ds]
+        bad = [o for o in outputs if o not in known]
+        if bad:
+            raise ParameterError("--sensitivity", ", ".join(bad), "one of: " + ", ".join(known))
+    text = cli_common.dumps(sweep_report(ds, confidence, outputs))
+    if args.output:
+        with atomic_output_file(args.output, args.overwrite, inputs) as tmp:
+            tmp.write_text(text + "\n")
+    sys.stdout.write(text + "\n")
+    return 0
