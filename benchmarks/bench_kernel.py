@@ -94,10 +94,11 @@ def opponent_args(model, case, dt, n_steps):
             float(model.load_area), float(model.pressure_values[-1]), rise, dt, n_steps)
 
 
-def timed(fn) -> float:
+def timed(fn, *args) -> float:
+    """Wall time of one call [s]; its result is dropped at once."""
     gc.collect()
     t0 = time.perf_counter()
-    fn()  # the result is dropped at once
+    fn(*args)
     return time.perf_counter() - t0
 
 
@@ -128,8 +129,8 @@ def main() -> None:
         del u_pkg, v_pkg, u_min, v_min
         t_pkg, t_min, ratio = [], [], []
         for _ in range(args.repeat):
-            a = timed(lambda: package_run(model, options))
-            b = timed(lambda: minimal_loop(*oargs))
+            a = timed(package_run, model, options)
+            b = timed(minimal_loop, *oargs)
             t_pkg.append(a)
             t_min.append(b)
             ratio.append(a / b)

@@ -35,7 +35,12 @@ def test_paper_presets_reproduce_the_paper_elongation():
     assert slip["slip_onset_force_N"] == pytest.approx(slip["resistive_force_N"], rel=0.1)
 
 
-@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.name)
+def _is_sweep_spec(path):
+    return "[sweep]" in path.read_text()  # sweep specs are run by tests/sweep
+
+
+@pytest.mark.parametrize("path", sorted(p for p in EXAMPLES.glob("*.toml")
+                                        if not _is_sweep_spec(p)), ids=lambda p: p.name)
 def test_example_cases_run(path, tmp_path):
     assert main(["run", str(path), "-o", str(tmp_path / "out"), "--no-figures"]) == 0
 

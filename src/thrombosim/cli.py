@@ -32,7 +32,8 @@ from thrombosim.cli_common import (
 from thrombosim.errors import EXIT_CODES_HELP, EXIT_INTERNAL, ThrombosimError
 
 # modules whose ``add_parsers(subparsers)`` add commands
-EXTENSIONS: list[str] = ["thrombosim.suction.cli", "thrombosim.fem.cli", "thrombosim.cfd.cli"]
+EXTENSIONS: list[str] = ["thrombosim.suction.cli", "thrombosim.fem.cli", "thrombosim.cfd.cli",
+                         "thrombosim.sweep.cli", "thrombosim.sweep.window_cli"]
 
 
 def cmd_presets(args: argparse.Namespace) -> int:

@@ -107,21 +107,18 @@ def test_boundaries_lie_between_points_of_different_classes(real_grid):
     win = window_map(real_grid, "suction.pressure", "clot.length")
     fig = plot_window(win)
     ax = fig.axes[0]
-    segments = [seg for coll in ax.collections if hasattr(coll, "get_paths")
-                for path in coll.get_paths() for seg in [path.vertices] if len(seg)]
+    segments = [np.column_stack(line.get_data()) for line in ax.lines
+                if line.get_gid() == "boundary"]
     changes = np.sum(win.region[:, 1:] != win.region[:, :-1]) + \
         np.sum(win.region[1:, :] != win.region[:-1, :])
-    contour_sets = [c for c in ax.collections if type(c).__name__ in ("QuadContourSet",
-                                                                       "PathCollection",
-                                                                       "LineCollection")]
-    assert changes > 0 and contour_sets and segments
+    assert changes > 0 and segments
     # the boundary along x between neighbours of different classes crosses their midpoint
     xs = np.concatenate([s[:, 0] for s in segments])
     ys = np.concatenate([s[:, 1] for s in segments])
     for j, length in enumerate(win.y_values):
         for i in range(len(win.x_values) - 1):
             if win.region[j, i] != win.region[j, i + 1]:
-                mid = 0.5 * (win.x_values[i] + win.x_values[i + 1])
+                mid = cell_edges(win.x_values)[i + 1]  # the edge between the two cells
                 near = np.abs(ys - length) < 1e-9
                 assert np.any(np.abs(xs[near] - mid) < 1e-6), (mid, length)
 
@@ -203,6 +200,7 @@ def test_window_cli_writes_png_and_keeps_files(real_grid, tmp_path, cli, capsys)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sweep", "window.png"]
 
 
+@pytest.mark.filterwarnings("ignore::UserWarning")
 def test_window_cli_reads_a_zarr_store(tmp_path, cli, capsys):
     pytest.importorskip("zarr")
     sweep = tmp_path / "sweep"

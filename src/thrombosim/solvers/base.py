@@ -255,14 +255,33 @@ class Run:
 
 
 class _Storage:
-    """Output rows kept as the run goes: a list of chunks, every ``every``-th row."""
+    """Output rows kept as the run goes, in arrays sized for the rows that will be kept.
 
-    def __init__(self, initial: dict[str, np.ndarray], every: int) -> None:
+    With ``every == 1`` the kernels write straight into the storage (:meth:`buffers`
+    returns views of it), so nothing is copied; otherwise they write into scratch buffers
+    and every ``every``-th row is copied in.
+    """
+
+    def __init__(self, initial: dict[str, np.ndarray], every: int, n_rows: int,
+                 chunk: int) -> None:
         self.every = every
-        self.rows: list[int] = [0]
-        self.parts: dict[str, list[np.ndarray]] = {k: [initial[k][None, :].copy()]
-                                                  for k in STATE_ARRAYS}
-        self.extra: dict[str, list[np.ndarray]] = {}
+        capacity = (n_rows - 1) // every + 2
+        nf = initial["u"].size
+        self.data = {k: np.empty((capacity, nf)) for k in STATE_ARRAYS}
+        for k in STATE_ARRAYS:
+            self.data[k][0] = initial[k]
+        self.rows = np.zeros(capacity, dtype=np.int64)
+        self.count = 1
+        self.scratch = (None if every == 1 else
+                        {k: np.empty((chunk + 1, nf)) for k in STATE_ARRAYS})
+        self.extra: dict[str, np.ndarray] = {}
+
+    def buffers(self, n_rows: int) -> dict[str, np.ndarray]:
+        """Where the next ``n_rows`` rows are written (rows 1..n_rows of each array)."""
+        if self.scratch is not None:
+            return self.scratch
+        start = self.count - 1
+        return {k: self.data[k][start:start + n_rows + 1] for k in STATE_ARRAYS}
 
     def add(self, row0: int, buffers: dict[str, np.ndarray], done: int, last: bool,
             extra: dict[str, np.ndarray] | None = None) -> None:
@@ -271,32 +290,42 @@ class _Storage:
         Parameters
         ----------
         row0 : int
-            Last output row stored before this chunk.
+            Last output row integrated before this chunk.
         buffers : dict of ndarray
-            The chunk's states.
+            The chunk's states (from :meth:`buffers`).
         done : int
             Rows integrated in the chunk.
         last : bool
             The run ends with this chunk (its last row is always kept).
         extra : dict of ndarray, optional
-            Further per-row arrays (rows on the last axis), kept alike.
+            Further per-row arrays (rows on the last axis, scratch), kept alike.
         """
         idx = np.arange(1, done + 1)
-        glob = row0 + idx
-        keep = (glob % self.every) == 0
+        keep = ((row0 + idx) % self.every) == 0
         if last and done > 0:
             keep[-1] = True
         sel = idx[keep]
-        if sel.size == 0:
+        m = sel.size
+        if m == 0:
             return
-        self.rows.extend((row0 + sel).tolist())
-        for k in STATE_ARRAYS:
-            self.parts[k].append(buffers[k][sel].copy())
+        c = self.count
+        if self.scratch is not None:
+            for k in STATE_ARRAYS:
+                self.data[k][c:c + m] = buffers[k][sel]
         for k, arr in (extra or {}).items():
-            self.extra.setdefault(k, []).append(arr[..., sel].copy())
+            if k not in self.extra:
+                self.extra[k] = np.zeros((arr.shape[0], self.rows.size))
+            self.extra[k][:, c:c + m] = arr[:, sel]
+        self.rows[c:c + m] = row0 + sel
+        self.count = c + m
 
     def arrays(self) -> dict[str, np.ndarray]:
-        return {k: np.concatenate(v, axis=0) for k, v in self.parts.items()}
+        """The kept rows of every state (views, no copy)."""
+        return {k: v[:self.count] for k, v in self.data.items()}
+
+    def kept_rows(self) -> np.ndarray:
+        """Output row index of every kept row."""
+        return self.rows[:self.count]
 
 
 def _non_finite(buffers: dict[str, np.ndarray], done: int) -> tuple[int, int, str] | None:
@@ -436,13 +465,12 @@ class Solver:
         check_cost(model, options, self.substeps_for(model, options), times.size)
         run = self.prepare(model, options, times)
         n_rows = times.size
-        nf = model.n_faces
-        store = _Storage(run.initial, options.output_every)
-        row, code, t_end = 0, RUNNING, 0.0
         chunk = max(1, min(run.chunk, n_rows - 1))
-        buffers = {k: np.zeros((chunk + 1, nf)) for k in STATE_ARRAYS}
+        store = _Storage(run.initial, options.output_every, n_rows, chunk)
+        row, code, t_end = 0, RUNNING, 0.0
         while row < n_rows - 1 and code == RUNNING:
             n_out = min(chunk, n_rows - 1 - row)
+            buffers = store.buffers(n_out)
             done, code, t_end = self.advance(run, row, n_out, buffers)
             bad = _non_finite(buffers, done)
             if bad is not None:
@@ -457,7 +485,8 @@ class Solver:
             row += done
             if progress is not None:
                 progress(row / (n_rows - 1))
-        run.data["_extra_parts"] = store.extra.get("extra", [])
+        extra_rows = store.extra.get("extra")
+        run.data["_extra_parts"] = [] if extra_rows is None else [extra_rows[:, 1:store.count]]
         status = KERNEL_STATUS[code]
         if not status.success:
             raise SolverError(self.failure_message(run, status, t_end))
@@ -465,7 +494,7 @@ class Solver:
             run.notes.append(f"the clot flew free after its extraction and left the modelled "
                              f"range at t = {t_end:.4g} s; the run ends there")
         arrays = store.arrays()
-        kept = np.asarray(store.rows)
+        kept = store.kept_rows()
         out = SolverOutput(
             method=self.name, time=times[kept].copy(), u=arrays["u"], v=arrays["v"],
             psi=arrays["psi"], vpsi=arrays["vpsi"], friction_axial=arrays["fx"],
@@ -473,7 +502,8 @@ class Solver:
             extraction_time=float(t_end) if code in (EXTRACTED,) else run.data.get(
                 "extraction_time"),
             steps_taken=run.steps, time_step=run.time_step,
-            stable_time_step=model.stable_time_step(), warnings=run.warnings,
+            stable_time_step=run.data.get("dt_stable") or model.stable_time_step(),
+            warnings=run.warnings,
             notes=run.notes, substeps_per_output=run.substeps,
             newton_iterations=run.newton_iterations, step_cuts=run.step_cuts)
         out.kept_rows = kept  # type: ignore[attr-defined]

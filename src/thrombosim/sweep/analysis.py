@@ -477,7 +477,7 @@ def open_results(sweep_dir: str | Path) -> Any:
     path = results_path(sweep_dir)
     if path.suffix == ".zarr":
         try:
-            with xr.open_zarr(path) as ds:
+            with xr.open_zarr(path, consolidated=False, mask_and_scale=False) as ds:
                 return ds.load()
         except Exception as exc:  # noqa: BLE001 - zarr missing, or an unreadable store
             nc = path.with_suffix(".nc")

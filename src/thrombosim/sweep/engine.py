@@ -253,11 +253,13 @@ def _run_dask(tasks: Iterator[Task], args: tuple, client) -> Iterator[Done]:
         return result.done, set(result.not_done)
 
     try:
-        for fut in _bounded(submit, tasks, workers * BLOCKS_IN_FLIGHT_PER_WORKER, wait_one):
-            try:
-                yield numbers.pop(fut), fut.result()
-            finally:
-                fut.release()
+        with client.as_current():
+            for fut in _bounded(submit, tasks, workers * BLOCKS_IN_FLIGHT_PER_WORKER,
+                                wait_one):
+                try:
+                    yield numbers.pop(fut), fut.result()
+                finally:
+                    fut.release()
     finally:
         client.cancel([f for f in submitted if not f.done()])
 

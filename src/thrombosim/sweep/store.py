@@ -25,13 +25,13 @@ from __future__ import annotations
 
 import json
 import math
-import tomllib
 from collections.abc import Iterable, Sequence
 from itertools import product
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomllib
 
 #: Float result variables: summary key -> unit.
 RESULT_VARIABLES: dict[str, str] = {

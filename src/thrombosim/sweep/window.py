@@ -225,6 +225,44 @@ def cell_edges(values: np.ndarray) -> np.ndarray:
     return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
 
 
+def _padded(values: np.ndarray, log: bool) -> np.ndarray:
+    """Grid values with the outer cell edges added, in log when ``log``."""
+    edges = cell_edges(values)
+    v = np.concatenate([[edges[0]], values, [edges[-1]]])
+    return np.log(v) if log else v
+
+
+def boundary_lines(win: WindowMap) -> list[np.ndarray]:
+    """The boundaries between classes: the P = 0.5 contour of each class, as (k, 2) arrays.
+
+    The probabilities are interpolated linearly between grid points (in log for a log
+    grid) and held constant to the outer cell edges, so a boundary between two
+    neighbouring points of different classes runs through the edge of their cells.
+    """
+    import contourpy
+
+    if len(win.x_values) < 2 and len(win.y_values) < 2:
+        return []
+    logx, logy = _is_geometric(win.x_values), _is_geometric(win.y_values)
+    x, y = _padded(win.x_values, logx), _padded(win.y_values, logy)
+    present = set(np.unique(win.region).tolist())
+    lines = []
+    for k, code in enumerate(OUTCOME_CLASSES):
+        p = np.nan_to_num(win.probability[k], nan=0.0)
+        if code not in present or not (p.max() > 0.5 > p.min()):
+            continue
+        z = np.pad(p, 1, mode="edge")
+        gen = contourpy.contour_generator(x, y, z, line_type="Separate")
+        for seg in gen.lines(0.5):
+            seg = np.array(seg, dtype=float)
+            if logx:
+                seg[:, 0] = np.exp(seg[:, 0])
+            if logy:
+                seg[:, 1] = np.exp(seg[:, 1])
+            lines.append(seg)
+    return lines
+
+
 def region_colours(win: WindowMap) -> np.ndarray:
     """RGB of each point, shape ``(ny, nx, 3)``: the class colour, paler when uncertain."""
     from matplotlib.colors import to_rgb
@@ -268,34 +306,32 @@ def plot_window(win: WindowMap, path: str | Path | None = None, title: str | Non
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
+    from matplotlib.ticker import NullLocator
 
     fig = Figure(figsize=(7.0, 5.2), dpi=dpi)
     FigureCanvasAgg(fig)  # no pyplot: no global backend, no figure kept alive
     ax = fig.add_subplot(1, 1, 1)
     xe, ye = cell_edges(win.x_values), cell_edges(win.y_values)
     ax.pcolormesh(xe, ye, region_colours(win), shading="flat")
-    if _is_geometric(win.x_values):
-        ax.set_xscale("log")
-    if _is_geometric(win.y_values):
-        ax.set_yscale("log")
-    handles = []
+    for values, axis, set_scale in ((win.x_values, ax.xaxis, ax.set_xscale),
+                                    (win.y_values, ax.yaxis, ax.set_yscale)):
+        if _is_geometric(values):  # a log grid: log axis, ticks at the grid values
+            set_scale("log")
+            axis.set_ticks(values, [f"{v:g}" for v in values])
+            axis.set_minor_locator(NullLocator())
     present = set(np.unique(win.region).tolist())
-    if len(win.x_values) > 1 and len(win.y_values) > 1:
-        for k, code in enumerate(OUTCOME_CLASSES):
-            p = win.probability[k]
-            if code in present and np.nanmax(p) > 0.5 and np.nanmin(p) < 0.5:
-                ax.contour(win.x_values, win.y_values, np.nan_to_num(p, nan=0.0),
-                           levels=[0.5], colors="black", linewidths=1.6)
+    handles = [Patch(color=CLASS_COLOURS[name], label=OUTCOME_LABELS[name])
+               for code, name in OUTCOME_CLASSES.items() if code in present]
+    if -2 in present:
+        handles.append(Patch(facecolor=MISSING_COLOUR, edgecolor="black", label="no result"))
+    lines = boundary_lines(win)
+    for line in lines:
+        ax.plot(line[:, 0], line[:, 1], color="black", lw=1.6, gid="boundary")
+    if lines:
         handles.append(Line2D([], [], color="black", lw=1.6,
                               label="boundary (P = 0.5 of a class)"))
     gx, gy = np.meshgrid(win.x_values, win.y_values)
     ax.plot(gx.ravel(), gy.ravel(), "+", color="black", ms=4, alpha=0.5)
-    for code, name in OUTCOME_CLASSES.items():
-        if code in present:
-            handles.insert(0, Patch(color=CLASS_COLOURS[name], label=OUTCOME_LABELS[name]))
-    if -2 in present:
-        handles.append(Patch(facecolor=MISSING_COLOUR, edgecolor="black",
-                             label="no result"))
     if win.mark:
         mx = win.mark.get(win.x, None)
         my = win.mark.get(win.y, None)
