@@ -5,10 +5,10 @@
 - :mod:`thrombosim.sweep.store`: the results Dataset and its Zarr store;
 - :mod:`thrombosim.sweep.analysis`: outcome probabilities and sensitivity indices;
 - :mod:`thrombosim.sweep.window`: the operating-window map;
-- :mod:`thrombosim.sweep.figure13`: labelled override sets (:func:`run_sweep`) and the
+- :mod:`thrombosim.sweep.fig13`: labelled override sets (:func:`run_sweep`) and the
   paper's Figure 13 (:func:`figure13`).
 
-The names of :mod:`~thrombosim.sweep.figure13` are imported on first use, so that the
+The names of :mod:`~thrombosim.sweep.fig13` are imported on first use, so that the
 command modules of this package load without the numerics.
 """
 
@@ -26,5 +26,5 @@ __all__ = ["FIGURE13_COLUMNS", "HELIX_ORDER", "figure13", "plot_figure13", "run_
 
 def __getattr__(name: str) -> Any:
     if name in _FIGURE13:
-        return getattr(importlib.import_module("thrombosim.sweep.figure13"), name)
+        return getattr(importlib.import_module("thrombosim.sweep.fig13"), name)
     raise AttributeError(f"module 'thrombosim.sweep' has no attribute {name!r}")
