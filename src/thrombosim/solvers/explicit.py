@@ -40,6 +40,12 @@ from thrombosim.model.materials import (
     spring_force,
 )
 from thrombosim.solvers.base import Run, Solver, SolverOptions, SolverOutput, Status, register
+from thrombosim.solvers.records import (
+    chain_arrays,
+    load_arrays,
+    output_buffers,
+    wall_arrays,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -112,15 +118,10 @@ def _profile_value(t, p_t, p_v, hint):  # pragma: no cover - compiled
 
 # Kernel records: the compiled loop takes a few named groups instead of 50 positionals.
 # numba compiles namedtuples of arrays and scalars as typed records.
-ChainArrays = namedtuple("ChainArrays", "mass mass_psi inv_m inv_mp length area kind p0 p1 "
-                         "law_index table_x table_y table_n k_psi c_ax c_psi")
-WallArrays = namedtuple("WallArrays", "lo hi q_s q_k d_c lc fixed")
-LoadArrays = namedtuple("LoadArrays", "p_t p_v area ratio")
 StepMatrices = namedtuple("StepMatrices", "phi g0 g1 h cz d e")
 CircuitState = namedtuple("CircuitState", "on corked mats t_change nodes cavities s_cav z ps_t "
                           "ps_v area vclot resume")
 FaceState = namedtuple("FaceState", "u v psi vpsi stuck fx fp slip")
-OutputBuffers = namedtuple("OutputBuffers", "u v psi vpsi fx fp circ")
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -510,16 +511,7 @@ class ExplicitSolver(Solver):
         state = FaceState(np.zeros(nf), v, np.zeros(nf), np.zeros(nf),
                           np.zeros(nf, dtype=np.bool_), np.zeros(nf), np.zeros(nf),
                           np.zeros(nf))
-        ch = ChainArrays(model.face_mass, model.face_mass_psi, 1.0 / model.face_mass,
-                         1.0 / model.face_mass_psi, model.slice_length, model.area, model.kind,
-                         model.p0, model.p1,
-                         np.ascontiguousarray(model.law_index, dtype=np.int64), model.table_x,
-                         model.table_y, model.table_n, model.k_psi, model.c_axial, model.c_psi)
-        wall = WallArrays(model.tributary_lo, model.tributary_hi, model.friction_static,
-                          model.friction_kinetic, model.slip_weakening_distance,
-                          model.contact_length, model.fixed)
-        load = LoadArrays(model.pressure_times, model.pressure_values, model.load_area,
-                          model.torsion_ratio)
+        ch, wall, load = chain_arrays(model), wall_arrays(model), load_arrays(model)
         circuit, steps = _circuit_state(model, dt, times)
         chunk = max(1, _CHUNK_STEPS // n_sub)
         initial = {"u": state.u.copy(), "v": v.copy(), "psi": state.psi.copy(),
@@ -538,8 +530,7 @@ class ExplicitSolver(Solver):
     def advance(self, run: Run, row0: int, n_rows: int, buffers: dict[str, np.ndarray]
                 ) -> tuple[int, int, float]:
         d = run.data
-        out = OutputBuffers(buffers["u"], buffers["v"], buffers["psi"], buffers["vpsi"],
-                            buffers["fx"], buffers["fp"], d["circ_buf"])
+        out = output_buffers(buffers, d["circ_buf"])
         io, sub, t = 0, 0, float(run.times[row0])
         while True:
             io, code, t = _explicit_steps(d["state"], d["chain"], d["wall"], d["load"],
