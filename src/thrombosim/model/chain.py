@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -207,8 +208,13 @@ class ChainModel:
         """Largest stable step of the explicit (symplectic Euler) scheme [s].
 
         ``dt < 2 / omega_max`` undamped; with stiffness-proportional damping of ratio
-        zeta at omega_max, ``dt < (2 / omega_max) (sqrt(1 + zeta^2) - zeta)``.
+        zeta at omega_max, ``dt < (2 / omega_max) (sqrt(1 + zeta^2) - zeta)``. Computed once
+        per model (the model is immutable).
         """
+        return self._stable_time_step
+
+    @cached_property
+    def _stable_time_step(self) -> float:
         w = self.highest_frequency()
         if w == 0.0:
             return math.inf
