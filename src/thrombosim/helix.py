@@ -179,7 +179,7 @@ def engagement_torque(geometry: HelixGeometry, axial_force: float,
     -----
     Derivation (power-screw mechanics on the unrolled thread, Budynas & Nisbett [1]_,
     Sec. 8-2, Eqs. 8-1 and 8-2). Unroll the rib at the mean radius r_m of the threaded
-    annulus: its flank is an incline at the lead angle lam to the cross-section, with unit
+    annulus: its flank is an incline at the helix lead angle lam to the cross-section, with unit
     normal n = (cos lam axially, -sin lam circumferentially) and groove direction
     t = (sin lam, cos lam). The threaded annulus carries the axial load F_t = c eta F
     (:func:`engaged_fraction`, :func:`rib_coverage`). It presses on the flank with the

@@ -7,6 +7,7 @@ from __future__ import annotations
 import ast
 import json
 import math
+import re
 import shutil
 import subprocess
 import sys
@@ -253,9 +254,11 @@ def test_material_model_names_are_read_in_one_place():
     assert found == []
 
 
-# spelled in parts so that this file does not itself hold what it looks for
-INTERNAL = ("PHYSICS" + ".md", "STYLE" + ".md", "issue" + " 4", "(issue" + " ", "seed" + " paper",
-            "the " + "lead", "/wo" + "rk/", "/ho" + "me/", "/ro" + "ot/")
+# what the product must not speak of (internal notes, tracker numbers, the development
+# machine), as patterns so that this file does not itself hold the words it looks for
+INTERNAL = (r"(?-i:\b(?!README|CHANGELOG|CONTRIBUTING)[A-Z]{5,}\.md\b)", r"\bissue\s+#?\d",
+            r"\(\s*issue\s", r"\bseed\s+paper", r"\bthe\s+lead\b(?!\s+angle)", r"/w[o]rk/",
+            r"/h[o]me/", r"/r[o]ot/")
 
 
 def test_shipped_fem_files_hold_no_internal_reference_or_machine_path():
@@ -264,7 +267,7 @@ def test_shipped_fem_files_hold_no_internal_reference_or_machine_path():
     for path in files:
         text = path.read_text(errors="replace")
         for word in INTERNAL:
-            assert word.lower() not in text.lower(), f"{path.name} holds {word!r}"
+            assert not re.search(word, text, re.IGNORECASE), f"{path.name} holds {word!r}"
     for path in REFERENCE_DIR.rglob("*.json"):
         for value in _strings(json.loads(path.read_text())):
             assert not Path(value).is_absolute(), f"{path.name} holds the path {value}"

@@ -132,9 +132,8 @@ class SolverOptions:
         s = case.solver
         return cls(output_step=s.time_step, duration=s.duration, substep=s.substep,
                    alpha=s.alpha, stop_on_extraction=s.stop_on_extraction,
-                   max_steps=getattr(s, "max_steps", 50_000_000),
-                   output_every=getattr(s, "output_every", 1), max_memory=memory_limit(),
-                   time_limit=getattr(s, "time_limit", 600.0))
+                   max_steps=s.max_steps, output_every=s.output_every,
+                   max_memory=memory_limit(), time_limit=s.time_limit)
 
 
 def memory_limit() -> float:
@@ -506,7 +505,6 @@ class Solver:
             warnings=run.warnings,
             notes=run.notes, substeps_per_output=run.substeps,
             newton_iterations=run.newton_iterations, step_cuts=run.step_cuts)
-        out.kept_rows = kept  # type: ignore[attr-defined]
         if model.can_slide and out.extraction_time is None:
             # the run went on past the extraction (stop_on_extraction = false): the first
             # stored instant with the distal face beyond the contact length

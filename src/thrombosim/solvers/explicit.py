@@ -377,7 +377,11 @@ def _explicit_steps(st, ch, wall, load, circ, out, t0, dt, n_sub, n_out, check_e
             if torsion:
                 for k in range(1, first):
                     vpsi[k] += dt * (shear[k - 1] - shear[k]) * inv_mp[k]
-            # faces that can touch the wall, and fixed faces
+            # faces that can touch the wall, and fixed faces: the update of _wall_face written
+            # out here on purpose. Calling it once per face cost ~120 ns a call even with
+            # inline="always" (N = 200: +0.2 s per simulated second); face 0, which also takes
+            # the load and the cavitation limit, goes through _wall_face. Both are checked
+            # against the same plain-numpy reference step (tests/solvers/test_explicit_kernel).
             inv_dt = 1.0 / dt
             for k in range(first, nf):
                 ax = force[k - 1] - force[k]

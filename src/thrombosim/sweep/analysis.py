@@ -82,6 +82,11 @@ def wilson_interval(count: Any, n: Any, confidence: float = DEFAULT_CONFIDENCE
                     ) -> tuple[np.ndarray, np.ndarray]:
     """Wilson score interval of a binomial proportion (vectorised).
 
+    ``(p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)`` with p = count / n and z
+    the two-sided normal quantile (Wilson 1927, J. Am. Stat. Assoc. 22:209; recommended over
+    the normal-approximation interval by Brown, Cai and DasGupta 2001, Stat. Sci. 16:101).
+    Tested against ``scipy.stats.binomtest(...).proportion_ci(method="wilson")``.
+
     Parameters
     ----------
     count : array_like
@@ -220,7 +225,8 @@ def first_order_index(x: np.ndarray, y: np.ndarray, bins: int) -> float:
     """Bias-corrected first-order index Var(E[Y | X]) / Var(Y) from a given sample.
 
     The conditional means are taken over equal-frequency bins of ``x`` (the given-data
-    estimator of Plischke, Borgonovo and Smith 2013). The raw ratio of the between-bin to
+    estimator of Plischke, Borgonovo and Smith 2013, Eur. J. Oper. Res. 226:536). The raw
+    ratio of the between-bin to
     the total sum of squares is biased upwards by about ``(bins - 1) / (n - 1)`` for an
     input with no effect; the correction used (epsilon-squared of the analysis of variance)
     removes that bias, so an inert input scores about 0 (it may be slightly negative).

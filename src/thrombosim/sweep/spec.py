@@ -200,7 +200,8 @@ class SweepSpec:
     seed : int
         Sample sweeps: the random seed.
     latin_hypercube : bool
-        Sample sweeps: Latin hypercube instead of independent draws.
+        Sample sweeps: Latin hypercube instead of independent draws (McKay, Beckman and
+        Conover 1979, Technometrics 21:239; drawn with ``scipy.stats.qmc.LatinHypercube``).
     """
 
     source: str
