@@ -44,6 +44,12 @@ CASES = {
                 "contact.artery_youngs_modulus": "1 MPa", "suction.pressure": "25 kPa",
                 "suction.torsion_ratio": 0.8, "contact.slip_weakening_distance": "0 mm"},
 }
+# without torsion or slip weakening the kernel takes its written-out wall pass
+CASES["press-fit sliding, abrupt drop"] = {**CASES["press-fit sliding"],
+                                           "contact.slip_weakening_distance": "0 mm"}
+CASES["press-fit sliding, one coefficient"] = {**CASES["press-fit sliding"],
+                                               "contact.friction_kinetic": 0.8,
+                                               "suction.pressure": "60 kPa"}
 OPTIONS = {"contact.capacity": "spatial", "contact.lateral_relief": True}
 CASES["press-fit sliding, contact options"] = {**CASES["press-fit sliding"], **OPTIONS}
 CASES["torsion, contact options"] = {**CASES["torsion"], **OPTIONS}
@@ -202,7 +208,8 @@ def test_cases_exercise_the_friction_paths():
     """The three cases do what they are for: held faces, stick and slip, a twist."""
     _, bonded = _model("bonded")
     assert bonded.fixed.any() and not bonded.fixed.all()
-    for name in ("press-fit sliding", "torsion"):
+    for name in ("press-fit sliding", "torsion", "press-fit sliding, abrupt drop",
+                 "press-fit sliding, one coefficient"):
         case, model = _model(name)
         out, got = _kernel(case, model)
         contact = got["fx"] != 0.0
@@ -210,7 +217,8 @@ def test_cases_exercise_the_friction_paths():
         assert np.any(contact & ~moving), f"{name}: no face stuck"
         assert np.any(contact & moving), f"{name}: no face slid"
         assert got["u"][-1, -1] > 0.0
-    assert np.max(np.abs(got["psi"])) > 0.0 and np.any(got["fp"] != 0.0)
+        if name == "torsion":
+            assert np.max(np.abs(got["psi"])) > 0.0 and np.any(got["fp"] != 0.0)
 
 
 def test_contact_options_change_the_wall():

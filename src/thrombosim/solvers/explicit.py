@@ -372,7 +372,7 @@ Observer = namedtuple("Observer", "on dt_out every area diameter radius nu incom
                       "scratch")
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", fastmath={"nsz", "arcp", "contract", "reassoc"})
 def _explicit_steps(st, ch, wall, load, circ, out, obs, frac, t0, dt, n_sub, n_out,
                     check_extraction, u_limit, io0, sub0, observe_first
                     ):  # pragma: no cover - compiled
@@ -454,13 +454,17 @@ def _explicit_steps(st, ch, wall, load, circ, out, obs, frac, t0, dt, n_sub, n_o
     s_face = 0.0
     flow = 0.0
     done = False
-    weakening = wall.d_c > 0.0
+    # the slip distance matters only when the friction weakens with it
+    weakening = wall.d_c > 0.0 and wall.q_s != wall.q_k
     # without a torque (ratio 0) the circumferential DOFs stay at rest: skip them
     torsion = load.ratio != 0.0
     for k in range(nf):
         if psi[k] != 0.0 or vpsi[k] != 0.0:
             torsion = True
     acc = obs.acc
+    inv_dt = 1.0 / dt
+    # the wall pass written out for the common case (below)
+    fast = plain and not torsion and not weakening and not entry
     # with observe_first, a first pass (io = io0 - 1) integrates nothing and folds in row io0
     for io in range(io0 - 1 if observe_first else io0, n_out):
         for isub in range(sub0 if io == io0 else 0, n_sub if io >= io0 else 0):
@@ -573,7 +577,31 @@ def _explicit_steps(st, ch, wall, load, circ, out, obs, frac, t0, dt, n_sub, n_o
                 vpsi[k] = 0.0
                 fx[k] = force[k] - force[k - 1]
                 fp[k] = shear[k] - shear[k - 1]
-            for k in range(first, n_free):
+            if fast:
+                # the common case written out (2.5x less time than through _capacity and
+                # _face_velocity, whose stores and branches for torsion, slip weakening,
+                # the deformed interval and the lumen block the compiler): axial only,
+                # friction per length q_s stuck / q_k sliding, the interval at rest shifted
+                # by u, no lumen; the operations of those two functions in that case
+                for k in range(first, n_free):
+                    ax = force[k - 1] - force[k]
+                    ov = min(hi[k] + u[k], lc) - max(lo[k] + u[k], 0.0)
+                    cap = (q_s if stuck[k] else q_k) * ov if ov > 0.0 else 0.0
+                    fxk = 0.0
+                    if cap > 0.0:
+                        fxs = -(mass[k] * v[k] * inv_dt + ax)
+                        if abs(fxs) <= cap:
+                            v[k] = 0.0
+                            stuck[k] = True
+                            fx[k] = fxs
+                            fp[k] = 0.0
+                            continue
+                        fxk = cap if fxs > 0 else -cap
+                    v[k] = (mass[k] * v[k] + dt * (ax + fxk)) * inv_m[k]
+                    stuck[k] = False
+                    fx[k] = fxk
+                    fp[k] = 0.0
+            for k in range(first, n_free if not fast else first):
                 ax = force[k - 1] - force[k]
                 cf = shear[k - 1] - shear[k]
                 if plain:  # constant options: the compiler folds them out of the inlined code

@@ -8,8 +8,9 @@ sweep, ``kind = "sample"``), and the summary quantities as float variables.
 - :func:`outcome_probabilities`: P(stuck), P(extracted whole), P(fragmented), P(failed)
   with Wilson score intervals, over all cases or marginalised over chosen grid dimensions.
 - :func:`sensitivity`: which sampled field decides an output, as first-order indices
-  estimated from the given sample (any random or Latin-hypercube sample will do), or the
-  moment-independent delta of Borgonovo through SALib.
+  estimated from the given sample (any random or Latin-hypercube sample will do), the
+  moment-independent delta of Borgonovo through SALib, or the first-order and total Sobol'
+  indices S1 and ST through SALib from a sample drawn with the sobol design.
 
 Results are plain dicts (strict JSON with :func:`thrombosim.cli_common.dumps`) or Datasets.
 """
@@ -41,7 +42,10 @@ FLOAT_OUTPUTS = ("max_von_mises_stress_kPa", "max_elongation_mm", "max_strain",
                  "extraction_time_s", "safety_factor", "peak_suction_force_N",
                  "resistive_force_N", "slip_onset_force_N")
 DEFAULT_CONFIDENCE = 0.95
-SENSITIVITY_METHODS = ("first-order", "delta")
+SENSITIVITY_METHODS = ("first-order", "delta", "sobol")
+#: prefix of the outcome indicators: ``"outcome=extracted"`` is 1 where the case was
+#: extracted whole, else 0 (its mean is P(extracted whole))
+INDICATOR_PREFIX = "outcome="
 
 
 # --------------------------------------------------------------------------- helpers
@@ -262,8 +266,24 @@ def first_order_index(x: np.ndarray, y: np.ndarray, bins: int) -> float:
     return 1.0 - (n - 1) / (n - bins) * within / total
 
 
+def sensitivity_outputs(ds: Any) -> list[str]:
+    """The outputs of ``ds`` whose sensitivity can be asked for.
+
+    ``outcome`` (the classes), the outcome indicators ``outcome=CLASS`` (1 where the case
+    ended in CLASS, e.g. ``outcome=extracted``) and the float outputs present in ``ds``.
+    """
+    return (["outcome"] + [INDICATOR_PREFIX + c for c in OUTCOME_CLASSES.values()]
+            + [o for o in FLOAT_OUTPUTS if o in ds])
+
+
 def _output_matrix(ds: Any, output: str) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """Output samples (one-hot classes for ``outcome``) and the mask of usable samples."""
+    if output.startswith(INDICATOR_PREFIX):
+        name = output[len(INDICATOR_PREFIX):]
+        code = {v: k for k, v in OUTCOME_CLASSES.items()}[name]
+        values = np.asarray(ds["outcome"].values, dtype=float)
+        ok = np.isin(values, list(OUTCOME_CLASSES))
+        return (values == code).astype(float)[:, None], ok, [name]
     values = np.asarray(ds[output].values, dtype=float)
     if output == "outcome":
         ok = np.isin(values, list(OUTCOME_CLASSES))
@@ -290,18 +310,34 @@ def sensitivity(ds: Any, output: str = "outcome", method: str = "first-order",
     well. ``method="delta"`` gives Borgonovo's delta through ``SALib.analyze.delta`` for a
     float output (needs the ``sweep`` extra).
 
+    ``method="sobol"`` gives the variance-based Sobol' indices (Sobol' 2001, Math. Comput.
+    Simul. 55:271) through ``SALib.analyze.sobol`` with the estimators of Saltelli et al.
+    2010 (Comput. Phys. Commun. 181:259), from a sample drawn with the sobol design
+    (``thrombosim sweep --design sobol``, N (D + 2) cases in SALib's order; any other
+    sample is refused). Per field: S1, the share of Var(Y) that the field explains alone,
+    and ST, the share it takes part in with all its interactions (ST = 0: the field can be
+    fixed anywhere in its range without changing Y); ``index`` is ST. For ``outcome`` the
+    indices of the class indicators are combined weighted by their variances (the indices
+    of the one-hot vector, Gamboa et al. 2014, Electron. J. Stat. 8:575), with the
+    weighted sum of the classes' half-widths as a conservative interval; an indicator such
+    as ``outcome=extracted`` gives the indices of P(extracted whole). Every case of the
+    design needs a value of the output. The confidence intervals are the bootstrap
+    normal intervals of SALib (``resamples`` resamples).
+
     Parameters
     ----------
     ds : xarray.Dataset
         Results of a sample sweep (dimension ``sample``, the sampled fields as variables).
     output : str
-        ``"outcome"`` or a float output, e.g. ``"max_von_mises_stress_kPa"``.
+        ``"outcome"``, an outcome indicator (``"outcome=extracted"``) or a float output,
+        e.g. ``"max_von_mises_stress_kPa"`` (see :func:`sensitivity_outputs`).
     method : str
-        ``"first-order"`` or ``"delta"``.
+        ``"first-order"``, ``"delta"`` or ``"sobol"``.
     fields : sequence of str, optional
         The sampled fields to rank (default: all of them).
     bins : int, optional
-        Equal-frequency bins (default :func:`default_bins` of the sample size).
+        Equal-frequency bins (default :func:`default_bins` of the sample size; first-order
+        only).
     resamples : int
         Bootstrap resamples for the confidence intervals.
     confidence : float
@@ -314,7 +350,9 @@ def sensitivity(ds: Any, output: str = "outcome", method: str = "first-order",
     dict
         ``{"output", "method", "samples", "bins", "confidence_level", "classes",
         "indices": {field: {"index", "ci_low", "ci_high", "units"}}, "ranking"}`` with the
-        fields ranked from the most to the least influential.
+        fields ranked from the most to the least influential. With ``method="sobol"``
+        each field also has ``S1``, ``S1_ci_low``, ``S1_ci_high``, ``ST``, ``ST_ci_low``
+        and ``ST_ci_high``, and the result ``base_samples`` (the base N).
     """
     if sweep_kind(ds) != "sample":
         raise ParameterError("results", "a grid sweep", "a sample sweep (dimension "
@@ -322,14 +360,16 @@ def sensitivity(ds: Any, output: str = "outcome", method: str = "first-order",
                              hint="a grid sweep is read with the window map")
     if method not in SENSITIVITY_METHODS:
         raise ParameterError("method", method, " or ".join(SENSITIVITY_METHODS))
-    outputs = ["outcome"] + [o for o in FLOAT_OUTPUTS if o in ds]
-    _check_names([output], outputs, "output")
+    _check_names([output], sensitivity_outputs(ds), "output")
     available = varied_fields(ds)
     fields = list(available if fields is None else fields)
     _check_names(fields, available, "field")
     if not fields:
         raise ParameterError("field", "", "at least one sampled field in the results")
     y, ok, classes = _output_matrix(ds, output)
+    if method == "sobol":
+        return _sobol_result(ds, output, fields, available, y, ok, classes, resamples,
+                             confidence, seed)
     y = y[ok]
     x = np.column_stack([np.asarray(ds[f].values, dtype=float)[ok] for f in fields])
     n = len(y)
@@ -350,6 +390,129 @@ def sensitivity(ds: Any, output: str = "outcome", method: str = "first-order",
             "bins": bins if method == "first-order" else None,
             "confidence_level": float(confidence), "classes": classes,
             "indices": indices, "ranking": ranking}
+
+
+def _sobol_result(ds: Any, output: str, fields: Sequence[str], available: Sequence[str],
+                  y: np.ndarray, ok: np.ndarray, classes: list[str], resamples: int,
+                  confidence: float, seed: int) -> dict:
+    """The ``method="sobol"`` result of :func:`sensitivity` (design checked first)."""
+    check_sobol_design(ds)
+    available = _design_order(ds, available)
+    d = len(available)
+    try:
+        base = int(ds.attrs["base_samples"])
+    except (KeyError, TypeError, ValueError):
+        base = -1
+    n = int(ds["outcome"].size)
+    if base < 2 or n != base * (d + 2):
+        raise ParameterError("results", f"{n} cases of {d} fields", "the N (D + 2) cases "
+                             "of a sobol design", hint=f"base N = {ds.attrs.get('base_samples')}"
+                             " recorded; the sample was cut or extended")
+    x = np.column_stack([np.asarray(ds[f].values, dtype=float) for f in available])
+    _check_sobol_order(x, base, d)
+    if not ok.all():
+        raise ParameterError("output", output, "an output with a value in every case of "
+                             "the sobol design", hint=f"{int((~ok).sum())} of {n} cases "
+                             "have none (not computed, failed, or no value for this output)")
+    indices = _salib_sobol(y, list(available), base, output, resamples, confidence, seed)
+    indices = {f: indices[f] for f in fields}
+    for f in fields:
+        indices[f]["units"] = field_units(ds, f)
+    ranking = sorted(fields, key=lambda f: -np.nan_to_num(indices[f]["index"], nan=-np.inf))
+    return {"output": output, "method": "sobol", "samples": n, "base_samples": base,
+            "bins": None, "confidence_level": float(confidence), "classes": classes,
+            "indices": indices, "ranking": ranking}
+
+
+def check_sobol_design(ds: Any) -> None:
+    """Raise :class:`ParameterError` unless ``ds`` is a sample drawn with the sobol design
+    (its ``design`` attribute)."""
+    design = str(ds.attrs.get("design", "")).strip().lower() or "random"
+    if sweep_kind(ds) != "sample":
+        design = "grid"
+    if design != "sobol":
+        raise ParameterError("method", "sobol", "a sample drawn with the sobol design "
+                             "(thrombosim sweep --design sobol --sample N)",
+                             hint=f"these results are of the {design} design; use the "
+                                  "method first-order or delta on them")
+
+
+def _design_order(ds: Any, available: Sequence[str]) -> list[str]:
+    """The sampled fields in the order of the design's columns: the ``[sample]`` table of
+    the recorded specification (a store may list its variables in another order)."""
+    import tomllib
+
+    try:
+        order = list(tomllib.loads(str(ds.attrs.get("sweep_spec", ""))).get("sample", {}))
+    except tomllib.TOMLDecodeError:
+        order = []
+    return order if sorted(order) == sorted(available) else list(available)
+
+
+def _check_sobol_order(x: np.ndarray, base: int, d: int) -> None:
+    """The rows of ``x`` follow SALib's design: per base point A, A with column i of B
+    (i = 1..D), B."""
+    blocks = x.reshape(base, d + 2, d)
+    a, b = blocks[:, 0, :], blocks[:, d + 1, :]
+    for i in range(d):
+        expected = a.copy()
+        expected[:, i] = b[:, i]
+        if not np.allclose(blocks[:, 1 + i, :], expected, rtol=1e-12, atol=0.0):
+            raise ParameterError("results", "the order of the cases", "the order of the "
+                                 "sobol design (SALib.sample.sobol)",
+                                 hint="the cases were reordered or are not a sobol design")
+
+
+def _salib_sobol(y: np.ndarray, fields: Sequence[str], base: int, output: str,
+                 resamples: int, confidence: float, seed: int) -> dict:
+    """S1 and ST through ``SALib.analyze.sobol``, leaving the caller's RNG and warnings
+    untouched; the columns of ``y`` (classes) are combined weighted by their variances."""
+    from thrombosim.engines import import_optional
+
+    sobol = import_optional("SALib.analyze.sobol", "sweep")
+    d = len(fields)
+    problem = {"num_vars": d, "names": list(fields), "bounds": [[0.0, 1.0]] * d}
+    step = d + 2
+    weights, results = [], []
+    state, fmt = np.random.get_state(), warnings.formatwarning  # noqa: NPY002
+    try:
+        for k in range(y.shape[1]):
+            col = y[:, k]
+            var = float(np.var(np.r_[col[0::step], col[step - 1::step]]))
+            if not var > 0.0 or np.ptp(col) <= np.finfo(float).eps:
+                continue  # a class that does not vary over A and B carries no variance
+            with warnings.catch_warnings(record=True) as caught:
+                res = sobol.analyze(problem, col, calc_second_order=False,
+                                    num_resamples=max(2, int(resamples)),
+                                    conf_level=confidence, print_to_console=False,
+                                    seed=int(seed) + 1)  # SALib ignores a seed of 0
+            for w in caught:
+                logger.info("SALib sobol: %s", w.message)
+            weights.append(var)
+            results.append(res)
+    except (ValueError, RuntimeError, FloatingPointError) as exc:
+        raise ParameterError("output", output, "an output that varies across the sample",
+                             hint=f"the Sobol' indices could not be estimated: {exc}"
+                             ) from None
+    finally:
+        np.random.set_state(state)  # noqa: NPY002
+        warnings.formatwarning = fmt
+    if not results:
+        raise ParameterError("output", output, "an output that varies across the sample",
+                             hint="it takes one value in every case")
+    w = np.asarray(weights) / np.sum(weights)
+    out = {}
+    for j, name in enumerate(fields):
+        row: dict[str, float] = {}
+        for key in ("S1", "ST"):
+            value = float(sum(wk * float(r[key][j]) for wk, r in zip(w, results, strict=True)))
+            half = float(sum(wk * float(r[f"{key}_conf"][j])
+                             for wk, r in zip(w, results, strict=True)))
+            row.update({key: value, f"{key}_ci_low": value - half,
+                        f"{key}_ci_high": value + half})
+        out[name] = {"index": row["ST"], "ci_low": row["ST_ci_low"],
+                     "ci_high": row["ST_ci_high"], **row}
+    return out
 
 
 def _first_order_all(x: np.ndarray, y: np.ndarray, fields: Sequence[str], bins: int,
@@ -414,7 +577,8 @@ def _salib_delta(x: np.ndarray, y: np.ndarray, fields: Sequence[str], output: st
 # --------------------------------------------------------------------------- report
 
 def sweep_report(ds: Any, confidence: float = DEFAULT_CONFIDENCE,
-                 sensitivity_outputs: Sequence[str] = ("outcome",)) -> dict:
+                 sensitivity_outputs: Sequence[str] = ("outcome",),
+                 method: str = "first-order") -> dict:
     """The JSON-ready report of a sweep: probabilities, and sensitivity for samples.
 
     Parameters
@@ -425,6 +589,8 @@ def sweep_report(ds: Any, confidence: float = DEFAULT_CONFIDENCE,
         Level of every interval.
     sensitivity_outputs : sequence of str
         Outputs whose sensitivity indices a sample sweep reports.
+    method : str
+        Method of the indices, one of :data:`SENSITIVITY_METHODS`.
 
     Returns
     -------
@@ -432,11 +598,15 @@ def sweep_report(ds: Any, confidence: float = DEFAULT_CONFIDENCE,
         ``{"kind", "fields", "probabilities", "sensitivity"}`` (``sensitivity`` is a mapping
         output -> result of :func:`sensitivity`, empty for a grid sweep).
     """
+    if method not in SENSITIVITY_METHODS:
+        raise ParameterError("method", method, " or ".join(SENSITIVITY_METHODS))
+    if method == "sobol":
+        check_sobol_design(ds)
     kind = sweep_kind(ds)
     fields = {f: field_units(ds, f) for f in varied_fields(ds)}
     report: dict[str, Any] = {
         "kind": kind, "thrombosim_version": ds.attrs.get("thrombosim_version"),
-        "fields": fields,
+        "fields": fields, "design": ds.attrs.get("design") if kind == "sample" else None,
         "probabilities": probabilities_to_dict(outcome_probabilities(ds, None, confidence)),
         "sensitivity": {}}
     if kind == "grid":
@@ -444,7 +614,8 @@ def sweep_report(ds: Any, confidence: float = DEFAULT_CONFIDENCE,
     else:
         for output in sensitivity_outputs:
             try:
-                report["sensitivity"][output] = sensitivity(ds, output, confidence=confidence)
+                report["sensitivity"][output] = sensitivity(ds, output, method,
+                                                            confidence=confidence)
             except ParameterError as exc:  # too few samples, or an output with no values
                 report["sensitivity"][output] = {"output": output, "error": str(exc)}
     return report

@@ -26,8 +26,11 @@ grid values:    --vary suction.pressure=20kPa:90kPa:15   (15 points, ends includ
 distributions:  --vary contact.friction_static="uniform(0.46, 1.49)" --sample 1000
                 (also normal(mu, sigma), truncnormal(mu, sigma, lo, hi),
                 lognormal(median, s), loguniform(a, b); --seed S, --lhs)
-A SPEC.toml file holds the same ([sweep] case/preset, samples, seed; [set]; [vary];
-[sample]); options given on the command line complete or replace it."""
+Sobol' indices: --design sobol --sample N draws the Saltelli design, N (D + 2) cases for
+                D sampled fields (N a power of 2); read it with
+                `thrombosim sweep-report DIR --method sobol`
+A SPEC.toml file holds the same ([sweep] case/preset, samples, seed, design; [set];
+[vary]; [sample]); options given on the command line complete or replace it."""
 
 
 def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -46,10 +49,14 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--vary", action="append", default=[], metavar="KEY=VALUES",
                    help="a varied field: grid values or a distribution (repeatable)")
     p.add_argument("--sample", dest="samples", metavar="N",
-                   help="number of cases drawn from the distributions")
+                   help="number of cases drawn from the distributions (with --design "
+                        "sobol: the base N, a power of 2, of N (D + 2) cases)")
     p.add_argument("--seed", help="random seed of the samples (default 0)")
     p.add_argument("--lhs", action="store_true", default=None,
                    help="Latin hypercube sampling")
+    p.add_argument("--design", metavar="DESIGN",
+                   help="sample design: random (default: independent draws, or --lhs) or "
+                        "sobol (the Saltelli design of Sobol' indices)")
     p.add_argument("--workers", metavar="N",
                    help="local processes (default: the usable cores; 1: in this process)")
     p.add_argument("--scheduler", metavar="ADDRESS",
@@ -102,12 +109,12 @@ def spec_from_args(args: argparse.Namespace):
     if args.case and is_spec_file(args.case):
         return load_spec_file(args.case, preset=args.preset, overrides=args.overrides,
                               vary=vary, samples=samples, seed=seed,
-                              latin_hypercube=args.lhs)
+                              latin_hypercube=args.lhs, design=args.design)
     grid = {k: v for k, v in vary.items() if not is_distribution(v)}
     dists = {k: v for k, v in vary.items() if is_distribution(v)}
     return build_spec(source=args.case, preset=args.preset, overrides=args.overrides,
                       vary=grid, sample=dists, samples=samples, seed=seed,
-                      latin_hypercube=bool(args.lhs))
+                      latin_hypercube=bool(args.lhs), design=args.design)
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:

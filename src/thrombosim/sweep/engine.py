@@ -397,6 +397,10 @@ def _create(spec: SweepSpec, output: Path, base_toml: str, values, block_cases: 
 
     ds = store.skeleton(spec, base_toml, __version__,
                         values if spec.kind == "sample" else None)
+    if spec.kind == "sample":  # what the analysis checks before reading the case order
+        ds.attrs["design"] = spec.design
+        if spec.design == "sobol":
+            ds.attrs["base_samples"] = int(spec.samples)
     with atomic_output_dir(output, "sweep", overwrite, inputs) as tmp:
         store.create_store(tmp, ds, store.block_shape(spec.shape, block_cases))
         (tmp / store.SPEC_NAME).write_text(spec.to_toml(), encoding="utf-8")

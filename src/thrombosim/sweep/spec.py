@@ -40,6 +40,17 @@ field's range is refused (use ``truncnormal`` with bounds inside it). Draws are
 reproducible: ``seed`` (default 0) fixes them; ``latin_hypercube = true`` (``--lhs``)
 stratifies them in each field.
 
+Sample designs (``design`` in ``[sweep]``, ``--design``)
+--------------------------------------------------------
+``"random"`` (default)
+    ``samples`` independent draws (or a Latin hypercube with ``latin_hypercube``).
+``"sobol"``
+    the Saltelli design of Sobol' indices (Saltelli et al. 2010, Comput. Phys. Commun.
+    181:259): a scrambled Sobol' sequence drawn by ``SALib.sample.sobol.sample`` without
+    second-order indices, mapped through each distribution's inverse CDF. ``samples`` is
+    then the base N, a power of 2, and the sweep runs N (D + 2) cases for D sampled
+    fields, in SALib's order (what ``sensitivity(..., method="sobol")`` reads).
+
 The ``sweep.toml`` file
 -----------------------
 ::
@@ -49,6 +60,7 @@ The ``sweep.toml`` file
     samples = 1000               # sample sweeps only: the number of cases
     seed = 1                     # sample sweeps only (default 0)
     latin_hypercube = false      # sample sweeps only
+    design = "random"            # sample sweeps only: "random" or "sobol"
 
     [set]                        # fixed overrides of the base case, like --set
     "solver.duration" = "2 s"
@@ -63,7 +75,8 @@ The ``sweep.toml`` file
 
 Keys may be quoted dotted keys as above or TOML nested keys (``suction.pressure = ...``).
 Command-line options complete or replace the file's: ``--vary`` adds or replaces a key,
-``--sample``/``--seed``/``--lhs`` replace the ``[sweep]`` values, ``--set`` adds overrides.
+``--sample``/``--seed``/``--lhs``/``--design`` replace the ``[sweep]`` values, ``--set``
+adds overrides.
 """
 
 from __future__ import annotations
@@ -90,7 +103,10 @@ MAX_AXIS_POINTS = 1_000_000
 
 _NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
 _DIST = re.compile(r"^\s*([A-Za-z_]+)\s*\((.*)\)\s*$", re.S)
-_SWEEP_KEYS = ("case", "preset", "samples", "seed", "latin_hypercube")
+_SWEEP_KEYS = ("case", "preset", "samples", "seed", "latin_hypercube", "design")
+#: Sample designs: independent (or Latin hypercube) draws, or the Saltelli design of
+#: Sobol' indices.
+DESIGNS = ("random", "sobol")
 
 
 @dataclass(frozen=True)
@@ -196,12 +212,15 @@ class SweepSpec:
     distributions : tuple of Distribution
         Sample sweeps: one per field; empty for a grid sweep.
     samples : int
-        Sample sweeps: the number of cases.
+        Sample sweeps: the number of cases (design ``"random"``) or the base N of the
+        Saltelli design (design ``"sobol"``: N (D + 2) cases for D fields).
     seed : int
         Sample sweeps: the random seed.
     latin_hypercube : bool
         Sample sweeps: Latin hypercube instead of independent draws (McKay, Beckman and
         Conover 1979, Technometrics 21:239; drawn with ``scipy.stats.qmc.LatinHypercube``).
+    design : str
+        Sample sweeps: ``"random"`` or ``"sobol"`` (see :data:`DESIGNS`).
     """
 
     source: str
@@ -213,6 +232,7 @@ class SweepSpec:
     samples: int = 0
     seed: int = 0
     latin_hypercube: bool = False
+    design: str = "random"
 
     @property
     def kind(self) -> str:
@@ -228,8 +248,15 @@ class SweepSpec:
     def shape(self) -> tuple[int, ...]:
         """Shape of the results: one axis per grid field, or ``(samples,)``."""
         if self.kind == "sample":
-            return (self.samples,)
+            return (self.n_samples,)
         return tuple(len(v) for v in self.grid)
+
+    @property
+    def n_samples(self) -> int:
+        """Sample sweeps: the number of cases, N (D + 2) for the sobol design."""
+        if self.design == "sobol":
+            return self.samples * (len(self.fields) + 2)
+        return self.samples
 
     @property
     def n_cases(self) -> int:
@@ -253,7 +280,9 @@ class SweepSpec:
         import numpy as np
 
         d = len(self.fields)
-        if self.latin_hypercube:
+        if self.design == "sobol":
+            u = sobol_design(d, self.samples, self.seed)
+        elif self.latin_hypercube:
             from scipy.stats import qmc
 
             u = qmc.LatinHypercube(d=d, seed=np.random.default_rng(self.seed)).random(
@@ -261,7 +290,7 @@ class SweepSpec:
         else:
             u = np.random.default_rng(self.seed).random((self.samples, d))
         u = np.clip(u, 1e-12, 1 - 1e-12)
-        values = np.empty((self.samples, d))
+        values = np.empty((len(u), d))
         for j, (ref, dist) in enumerate(zip(self.fields, self.distributions, strict=True)):
             col = np.asarray(dist.ppf(u[:, j]), dtype=float)
             _check_column(ref, col, dist)
@@ -283,6 +312,8 @@ class SweepSpec:
         if self.kind == "sample":
             head.update(samples=self.samples, seed=self.seed,
                         latin_hypercube=self.latin_hypercube)
+            if self.design != "random":  # the default is left out (older sweeps resume)
+                head["design"] = self.design
         out: dict[str, Any] = {"sweep": head}
         if self.overrides:
             out["set"] = dict(self.overrides)
@@ -299,6 +330,42 @@ class SweepSpec:
         import tomli_w
 
         return tomli_w.dumps(self.to_mapping(with_source))
+
+
+def sobol_design(d: int, base: int, seed: int):
+    """The Saltelli design of first and total Sobol' indices in the unit hypercube.
+
+    Drawn by ``SALib.sample.sobol.sample`` (scrambled Sobol' sequence, no second-order
+    rows), leaving the global random state untouched.
+
+    Parameters
+    ----------
+    d : int
+        Number of sampled fields D.
+    base : int
+        Base N (a power of 2).
+    seed : int
+        Seed of the scrambling.
+
+    Returns
+    -------
+    ndarray
+        Shape ``(base * (d + 2), d)``, values in [0, 1), in SALib's order: per base point
+        the row of matrix A, the D rows of A with column i taken from B, the row of B.
+    """
+    import numpy as np
+
+    from thrombosim.engines import import_optional
+
+    sobol = import_optional("SALib.sample.sobol", "sweep")
+    problem = {"num_vars": d, "names": [f"x{j}" for j in range(d)],
+               "bounds": [[0.0, 1.0]] * d}
+    state = np.random.get_state()  # noqa: NPY002
+    try:
+        u = sobol.sample(problem, int(base), calc_second_order=False, seed=int(seed))
+    finally:
+        np.random.set_state(state)  # noqa: NPY002
+    return np.asarray(u, dtype=float)
 
 
 def _toml_value(ref: FieldRef, value: float) -> Any:
@@ -563,7 +630,8 @@ def build_spec(source: str | None = None, preset: str | None = None,
                overrides: Mapping[str, Any] | Sequence[str] = (),
                vary: Mapping[str, Any] | None = None,
                sample: Mapping[str, Any] | None = None, samples: int | None = None,
-               seed: int | None = None, latin_hypercube: bool = False) -> SweepSpec:
+               seed: int | None = None, latin_hypercube: bool = False,
+               design: str | None = None) -> SweepSpec:
     """Build and validate a :class:`SweepSpec`.
 
     Parameters
@@ -579,11 +647,14 @@ def build_spec(source: str | None = None, preset: str | None = None,
     sample : mapping, optional
         Samples: key -> distribution text.
     samples : int, optional
-        Number of samples (required with ``sample``).
+        Number of samples (required with ``sample``); the base N, a power of 2, with
+        ``design="sobol"``.
     seed : int, optional
         Random seed of the samples (default 0).
     latin_hypercube : bool
         Latin hypercube sampling.
+    design : str, optional
+        Sample design, one of :data:`DESIGNS` (default ``"random"``).
 
     Returns
     -------
@@ -627,6 +698,25 @@ def build_spec(source: str | None = None, preset: str | None = None,
         raise ParameterError("--seed", seed, "a whole number >= 0")
     if not isinstance(latin_hypercube, bool):
         raise ParameterError("latin_hypercube", latin_hypercube, "true or false")
+    design = "random" if design is None else design
+    if design not in DESIGNS:
+        raise ParameterError("design", design, " or ".join(repr(d) for d in DESIGNS))
+    if design != "random":
+        if not sample:
+            raise ParameterError("design", design, "'random' for a grid sweep",
+                                 hint="the sobol design samples distributions: give "
+                                      "KEY=uniform(a, b) and the like with --sample N")
+        if latin_hypercube:
+            raise ParameterError("latin_hypercube", latin_hypercube, "false with design "
+                                 f"{design!r}", hint="the sobol design is a Sobol' "
+                                 "sequence, not a Latin hypercube")
+        n_cases = samples * (len(sample) + 2)
+        if samples < 2 or samples & (samples - 1) or n_cases > MAX_CASES:
+            top = 2 ** int(math.log2(MAX_CASES // (len(sample) + 2)))
+            raise ParameterError("--sample", samples, f"a power of 2 from 2 to {top} (2, 4,"
+                                 " 8, ..., 1024, ...) as the base N of the sobol design",
+                                 hint=f"the design runs N (D + 2) cases, D = {len(sample)} "
+                                      "sampled fields")
     refs = tuple(field_ref(k) for k in (vary or sample))
     if vary:
         for key, raw in vary.items():
@@ -645,7 +735,7 @@ def build_spec(source: str | None = None, preset: str | None = None,
         first = [d.ppf(0.5) for d in dists]
         spec = SweepSpec(preset or str(source), bool(preset), tuple(fixed.items()), refs,
                          distributions=dists, samples=samples, seed=seed,
-                         latin_hypercube=latin_hypercube)
+                         latin_hypercube=latin_hypercube, design=design)
     _check_keys_address_case(spec.source, fixed, refs, [float(v) for v in first])
     return spec
 
@@ -719,7 +809,7 @@ def load_spec_file(path: str | Path, **options: Any) -> SweepSpec:
     **options
         ``preset``, ``source``, ``overrides`` (sequence of ``KEY=VALUE``), ``vary``
         (mapping added to the file's; a distribution value goes to the samples),
-        ``samples``, ``seed``, ``latin_hypercube`` (``None``: the file's).
+        ``samples``, ``seed``, ``latin_hypercube``, ``design`` (``None``: the file's).
 
     Returns
     -------
@@ -739,9 +829,10 @@ def load_spec_file(path: str | Path, **options: Any) -> SweepSpec:
     for key, value in (options.get("vary") or {}).items():
         (sample if is_distribution(value) else vary)[key] = value
     pick = {k: options.get(k) if options.get(k) is not None else head.get(k)
-            for k in ("samples", "seed", "latin_hypercube")}
+            for k in ("samples", "seed", "latin_hypercube", "design")}
     return build_spec(source=source, preset=preset, overrides=fixed, vary=vary,
                       sample=sample, samples=pick["samples"], seed=pick["seed"],
+                      design=pick["design"],
                       latin_hypercube=bool(pick["latin_hypercube"] or False)
                       if isinstance(pick["latin_hypercube"], bool | None)
                       else pick["latin_hypercube"])

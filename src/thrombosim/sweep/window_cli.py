@@ -50,15 +50,21 @@ def add_report_parser(subparsers: Any) -> argparse.ArgumentParser:
                              "sensitivity indices of a sample sweep) as JSON",
         description="Print P(stuck), P(extracted whole), P(fragmented) and P(failed) of a "
                     "sweep with Wilson score intervals and, for a sample sweep, the "
-                    "first-order sensitivity index of each sampled field (which field "
-                    "decides the outcome), as strict JSON.")
+                    "sensitivity indices of each sampled field (which field decides the "
+                    "outcome), as strict JSON: first-order indices from any sample "
+                    "(default), Borgonovo's delta, or the Sobol' indices S1 and ST of a "
+                    "sample drawn with `thrombosim sweep --design sobol`.")
     p.add_argument("sweep_dir", metavar="SWEEP_DIR",
                    help="folder written by `thrombosim sweep` (results.zarr or results.nc)")
     p.add_argument("--confidence", default="0.95",
                    help="level of the confidence intervals (default 0.95)")
     p.add_argument("--sensitivity", action="append", default=None, metavar="OUTPUT",
                    help="output whose sensitivity a sample sweep reports (default: outcome; "
-                        "repeatable, e.g. max_von_mises_stress_kPa)")
+                        "repeatable, e.g. max_von_mises_stress_kPa, or outcome=extracted "
+                        "for P(extracted whole))")
+    p.add_argument("--method", default="first-order", metavar="METHOD",
+                   help="sensitivity indices: first-order (default), delta, or sobol (S1 "
+                        "and ST; needs a sample drawn with --design sobol)")
     cli_common.add_output_arguments(p, what="also write the report to this JSON file")
     p.set_defaults(func=cmd_sweep_report)
     return p
@@ -117,15 +123,18 @@ def cmd_sweep_report(args: argparse.Namespace) -> int:
     """Handler of ``thrombosim sweep-report``."""
     from thrombosim.output.policy import atomic_output_file, check_output_file
     from thrombosim.sweep.analysis import (
-        FLOAT_OUTPUTS,
+        SENSITIVITY_METHODS,
         open_results,
         results_path,
+        sensitivity_outputs,
         sweep_kind,
         sweep_report,
         varied_fields,
     )
 
     confidence = cli_common.parse_confidence(args.confidence)
+    if args.method not in SENSITIVITY_METHODS:
+        raise ParameterError("--method", args.method, " or ".join(SENSITIVITY_METHODS))
     inputs = [results_path(args.sweep_dir)]
     if args.output:
         check_output_file(args.output, args.overwrite, inputs)
@@ -133,11 +142,11 @@ def cmd_sweep_report(args: argparse.Namespace) -> int:
     outputs = args.sensitivity or ["outcome"]
     varied_fields(ds)  # checks that the Dataset holds sweep results
     if sweep_kind(ds) == "sample":
-        known = ["outcome"] + [o for o in FLOAT_OUTPUTS if o in ds]
+        known = sensitivity_outputs(ds)
         bad = [o for o in outputs if o not in known]
         if bad:
             raise ParameterError("--sensitivity", ", ".join(bad), "one of: " + ", ".join(known))
-    text = cli_common.dumps(sweep_report(ds, confidence, outputs))
+    text = cli_common.dumps(sweep_report(ds, confidence, outputs, args.method))
     if args.output:
         with atomic_output_file(args.output, args.overwrite, inputs) as tmp:
             tmp.write_text(text + "\n")
