@@ -31,13 +31,15 @@ def add_parsers(subparsers: Any) -> None:
         epilog=EXIT_CODES_HELP)
     cli_common.add_case_arguments(p)
     p.add_argument("--data", action="append", required=True, metavar="CSV",
-                   help="measured CSV file (repeatable)")
+                   help="measured CSV file (repeatable: the files are fitted together, "
+                        "each series weighing alike whatever its number of points)")
     p.add_argument("--free", action="append", required=True, metavar="FIELD[,FIELD...]",
                    help="case fields to fit, e.g. clot.material.youngs_modulus (start: "
                         "their value in the case; repeatable)")
     p.add_argument("--sigma", action="append", default=[], metavar="COLUMN=VALUE",
                    help='uncertainty of a measured column, e.g. clot_elongation_mm="0.02 '
-                        'mm" (default: the series is weighted by its root mean square)')
+                        'mm" (default: the series is weighted by its root mean square); '
+                        'applies to that column in every --data file')
     p.add_argument("--scale", help="pixel size of a video-tracked file, e.g. 0.05mm/px")
     p.add_argument("--axis", default="+x", choices=("+x", "-x", "+y", "-y"),
                    help="direction towards the catheter in a video-tracked file "
@@ -88,7 +90,7 @@ def _sigma_si(column: str, raw: str, path: str) -> float:
 def cmd_fit(args: argparse.Namespace) -> int:
     """Handler of ``thrombosim fit``."""
     from thrombosim.fit.core import check_specimen_args, fit
-    from thrombosim.fit.data import parse_scale, read_measured
+    from thrombosim.fit.data import measured_columns, parse_scale, read_measured
     from thrombosim.output.policy import atomic_output_dir, check_output_dir
 
     case = cli_common.load_case_from_args(args)
@@ -105,9 +107,16 @@ def cmd_fit(args: argparse.Namespace) -> int:
     scale = parse_scale(args.scale)
     raw_sigma = _sigmas(args.sigma)
     series = []
-    for path in args.data:
-        sig = {c: _sigma_si(c, v, path) for c, v in raw_sigma.items()}
+    named: set[str] = set()
+    for path in args.data:  # one --sigma list for all files: each column in one of them
+        columns = measured_columns(read_measured(path, scale=scale, axis=args.axis))
+        sig = {c: _sigma_si(c, v, path) for c, v in raw_sigma.items() if c in columns}
         series += read_measured(path, scale=scale, axis=args.axis, sigma=sig)
+        named |= set(sig)
+    unused = set(raw_sigma) - named
+    if unused:
+        raise ParameterError("--sigma", ", ".join(sorted(unused)), "a column of "
+                             + ", ".join(args.data))
     specimen = check_specimen_args(args.specimen_length, args.specimen_diameter, case)
     result = fit(case, keys, series, specimen=specimen, confidence=confidence,
                  bootstrap=args.bootstrap, seed=args.seed,
@@ -133,7 +142,7 @@ def write_fit(result: Any, folder: Path, figures: bool = True) -> None:
             xu = to_unit(x, b["x_unit"])
             w.writerow([b["label"], f"{xu:.10g}", b["x_unit"], f"{to_unit(d, b['unit']):.10g}",
                         f"{to_unit(m, b['unit']):.10g}", f"{to_unit(m - d, b['unit']):.10g}",
-                        b["unit"], f"{(m - d) / b['sigma']:.6g}"])
+                        b["unit"], f"{(m - d) / b['weight']:.6g}"])
     (folder / "residuals.csv").write_text(buf.getvalue())
     write_case(result.case, folder)
     if figures:

@@ -2,23 +2,33 @@
 
 Each free field is a numeric case field (:func:`thrombosim.sweep.spec.field_ref`), bounded
 by its field check and started from its value in the case. The residuals are the model,
-interpolated at the measured instants, minus the data, each series divided by its
-uncertainty (given) or else by its scale (the root mean square of its values), so that
-series in different units weigh alike. Every model evaluation is a run of
-:func:`thrombosim.simulate`; ``scipy.optimize.least_squares`` (trust-region reflective,
-within the bounds) minimises half the sum of their squares.
+interpolated at the measured instants, minus the data. The residual of a point of series
+``k`` (one measured column, or one material test) is divided by ``sigma_k sqrt(n_k / n_mean)``:
+``sigma_k`` is the series' uncertainty (given) or else its scale (the root mean square of its
+values), so that series in different units weigh alike, and ``sqrt(n_k / n_mean)`` (``n_k``
+its points, ``n_mean`` the mean number of points per series) makes each series weigh alike
+whatever its number of points, so that a densely sampled series does not swamp a short one.
+Every model evaluation is a run of :func:`thrombosim.simulate`;
+``scipy.optimize.least_squares`` (trust-region reflective, within the bounds) minimises
+half the sum of their squares.
 
-Uncertainty: the covariance of the estimates is ``s^2 (J^T J)^-1``, with J the Jacobian of
-the weighted residuals at the solution and ``s^2 = sum(r^2) / (m - n)`` the residual
-variance (m points, n free fields); the intervals are ``value +- t(m - n) sigma``. An
-optional bootstrap refits the data rebuilt as model + residuals drawn with replacement
-within each series, and gives percentile intervals.
+Uncertainty: with J the Jacobian of the weighted residuals at the solution, J_k its rows of
+series k and A = J^T J, the covariance of the estimates is
+``A^-1 (sum_k s_k^2 J_k^T J_k) A^-1``, where ``s_k^2 = sum(r_k^2) m / (n_k (m - n))`` is the
+residual variance of series k (m points, n free fields); each series thus carries the
+scatter it shows, whatever weight it was given. With one series this is ``s^2 A^-1``,
+``s^2 = sum(r^2) / (m - n)``. The intervals are ``value +- t(m - n) sigma``. An optional
+bootstrap refits the data rebuilt as model + residuals drawn with replacement within each
+series, and gives percentile intervals.
 
-A material test (force-elongation of a specimen in tension) is compared with a
-quasi-static run of the specimen: the case with the specimen's length and diameter, its
-distal face clamped (``contact.model = "bonded"``, length 0), and a suction ramp on a
-lumen sized to pull past the largest measured force; the model's elongation at each
-measured force is compared with the measured one.
+A material test (force-elongation of a specimen in tension) needs only the material: it is
+compared with a quasi-static run of the specimen alone, the case's material with the
+specimen's length and diameter, its distal face clamped (``contact.model = "bonded"``,
+length 0), no catheter entry, no fracture, and a suction ramp over 1 s on a lumen sized to
+pull past the largest measured force; the model's elongation at each measured force is
+compared with the measured one. A time series is compared with a run of the whole case.
+Both kinds can be fitted together: contact, suction and solver fields then act on the time
+series only, the material's on both.
 """
 
 from __future__ import annotations
@@ -91,7 +101,8 @@ class FitResult:
     case : Case
         The fitted case.
     blocks : list of dict
-        Per series: label, source, unit, sigma, data, model and abscissa.
+        Per series: label, source, unit, sigma (uncertainty or scale), weight (the
+        divisor of its residuals, sigma sqrt(n_k / n_mean)), data, model and abscissa.
     warnings : list of str
         Identifiability warnings.
     bootstrap : ndarray or None
@@ -146,7 +157,9 @@ class FitResult:
             "message": self.message,
             "bootstrap_samples": 0 if self.bootstrap is None else len(self.bootstrap),
             "series": [{"label": b["label"], "source": b["source"], "unit": b["unit"],
+                        "points": int(len(b["data"])),
                         "weight_scale": float(to_unit(b["sigma"], b["unit"])),
+                        "weight": float(to_unit(b["weight"], b["unit"])),
                         "rms_residual": float(to_unit(np.sqrt(np.mean(
                             (b["model"] - b["data"]) ** 2)), b["unit"]))}
                        for b in self.blocks],
@@ -232,7 +245,8 @@ def specimen_case(case: Case, length: float, diameter: float, force_max: float) 
     Returns
     -------
     Case
-        Distal face clamped, suction ramp over 1 s on a lumen sized for the force.
+        Distal face clamped, suction ramp over 1 s on a lumen sized for the force, no
+        catheter entry, no fracture: the material alone.
     """
     if len(case.materials) != 1:
         raise ParameterError("clot.material", f"{len(case.materials)} materials",
@@ -254,6 +268,8 @@ def specimen_case(case: Case, length: float, diameter: float, force_max: float) 
                        "catheter_inner_diameter": f"{max(lumen, 2.6e-5) / 0.0254!r} in"}
     data["solver"] = {"method": "quasi-static", "time_step": "5 ms", "duration": "1 s",
                       "stop_on_extraction": False}
+    data.pop("catheter", None)  # no catheter entry: the specimen is pulled, not aspirated
+    data.setdefault("failure", {})["fracture"] = False
     return case_from_dict(data, name=f"{case.name}-specimen", base_dir=case.base_dir)
 
 
@@ -278,6 +294,10 @@ class Problem:
         self.sigma = np.array([self._sigma(s) for s in self.series])
         self.sizes = [len(self._data(s)) for s in self.series]
         self.points = int(sum(self.sizes))
+        # each series weighs alike whatever its number of points
+        self.balance = np.sqrt(np.array(self.sizes, dtype=float)
+                               / (self.points / max(1, len(self.series))))
+        self.weight = self.sigma * self.balance
         self.evaluations = 0
         self._cache: dict[tuple, tuple[list[np.ndarray], dict]] = {}
         if self.points <= len(free):
@@ -380,11 +400,12 @@ class Problem:
 
     def residuals(self, values: np.ndarray, data: list[np.ndarray] | None = None
                   ) -> np.ndarray:
-        """Weighted residuals (model - data) / sigma of every point [-]."""
+        """Weighted residuals (model - data) / (sigma sqrt(n_k / n_mean)) of every
+        point [-]."""
         model, _ = self.model(values)
         data = data if data is not None else [self._data(s) for s in self.series]
-        return np.concatenate([(m - d) / sg for m, d, sg in
-                               zip(model, data, self.sigma, strict=True)])
+        return np.concatenate([(m - d) / w for m, d, w in
+                               zip(model, data, self.weight, strict=True)])
 
 
 def _dims(name: str) -> str:
@@ -448,7 +469,6 @@ def fit(case: Case, keys: list[str], series: list[Series | SpecimenCurve],
     col_rms = np.linalg.norm(jac, axis=0) / math.sqrt(m)  # per 100 % change of a field
     inert = [bool(c < INERT_TOLERANCE) for c in col_rms]
     dof = m - n
-    s2 = 2.0 * float(res.cost) / dof
     keep = np.flatnonzero(~np.array(inert))
     cov = np.full((n, n), np.nan)
     singular = False
@@ -456,12 +476,16 @@ def fit(case: Case, keys: list[str], series: list[Series | SpecimenCurve],
         jv = jac[:, keep] / typical[keep]
         info = jv.T @ jv
         try:  # a near-singular J^T J gives huge variances: honest for correlated fields
-            cov[np.ix_(keep, keep)] = s2 * np.linalg.inv(info)
+            inv = np.linalg.inv(info)
         except np.linalg.LinAlgError:  # singular: the correlations of its pseudo-inverse
-            cov[np.ix_(keep, keep)] = s2 * np.linalg.pinv(info)
+            inv = np.linalg.pinv(info)
             singular = True
-        else:
-            singular = False
+        # each series with its own residual variance s_k^2 (one series: s^2 inv)
+        meat = np.zeros_like(info)
+        for rows in np.split(np.arange(m), np.cumsum(problem.sizes)[:-1]):
+            s2_k = float(np.sum(res.fun[rows] ** 2)) * m / (rows.size * dof)
+            meat += s2_k * (jv[rows].T @ jv[rows])
+        cov[np.ix_(keep, keep)] = inv @ meat @ inv
     std = np.sqrt(np.abs(np.diag(cov)))
     tq = float(stats.t.ppf(0.5 * (1 + confidence), dof))
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -488,7 +512,7 @@ def fit(case: Case, keys: list[str], series: list[Series | SpecimenCurve],
                        "source": s.source, "unit": s.elongation_unit if spec else s.unit,
                        "x": s.force if spec else s.times, "data": problem._data(s),
                        "model": model[j], "curve": curves[j], "sigma": problem.sigma[j],
-                       "specimen": spec,
+                       "weight": problem.weight[j], "specimen": spec,
                        "x_unit": s.force_unit if spec else "s"})
     boot = None
     if bootstrap > 0:

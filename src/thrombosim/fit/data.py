@@ -103,6 +103,8 @@ class SpecimenCurve:
         Unit of the force column (plots).
     sigma : float or None
         Uncertainty of the elongation [m]; ``None``: weighted by its scale.
+    columns : tuple of str
+        The elongation and force column names of the file.
     """
 
     source: str
@@ -111,6 +113,7 @@ class SpecimenCurve:
     elongation_unit: str
     force_unit: str
     sigma: float | None = None
+    columns: tuple[str, ...] = ()
 
 
 def _variables() -> dict[str, tuple[str, str, str]]:
@@ -245,8 +248,17 @@ def parse_scale(raw: str | None) -> float | None:
     return value
 
 
+def measured_columns(items: list[Series | SpecimenCurve]) -> set[str]:
+    """The column names of a file's measured entries (the keys ``--sigma`` may name)."""
+    out: set[str] = set()
+    for s in items:
+        out |= set(s.columns) if isinstance(s, SpecimenCurve) else {s.source.rsplit(":", 1)[-1]}
+    return out
+
+
 def read_measured(path: str | Path, scale: float | None = None, axis: str = "+x",
-                  sigma: dict[str, float] | None = None) -> list[Series | SpecimenCurve]:
+                  sigma: dict[str, float] | None = None, strict: bool = True
+                  ) -> list[Series | SpecimenCurve]:
     """Read one measured CSV file in any of the three layouts.
 
     Parameters
@@ -260,6 +272,9 @@ def read_measured(path: str | Path, scale: float | None = None, axis: str = "+x"
         pointing towards the catheter).
     sigma : dict, optional
         Column name -> uncertainty [SI] of that column.
+    strict : bool
+        Refuse a ``sigma`` column the file does not have (off when several files share
+        one ``--sigma`` list: the caller checks that each column is in one of them).
 
     Returns
     -------
@@ -289,8 +304,8 @@ def read_measured(path: str | Path, scale: float | None = None, axis: str = "+x"
         out = _time_series(path, header, body, sigma)
     else:
         out = [_specimen(path, header, body, sigma)]
-    unused = set(sigma) - {s.source.rsplit(":", 1)[-1] for s in out}
-    if unused and not any(isinstance(s, SpecimenCurve) for s in out):
+    unused = set(sigma) - measured_columns(out)
+    if strict and unused:
         raise ParameterError("--sigma", ", ".join(sorted(unused)), "a column of " + str(path))
     return out
 
@@ -352,7 +367,7 @@ def _specimen(path: Path, header: list[str], body, sigma) -> SpecimenCurve:
         raise ParameterError(f"{path}: column {fcol}, line {line}", row[header.index(fcol)],
                              "a force above the previous line's (the loading branch of "
                              "the test, forces strictly increasing)")
-    return SpecimenCurve(str(path), elong, force, eu, fu, sigma.get(ecol))
+    return SpecimenCurve(str(path), elong, force, eu, fu, sigma.get(ecol), (ecol, fcol))
 
 
 def _tracker(path: Path, header: list[str], body, scale, axis, sigma) -> list[Series]:

@@ -159,9 +159,10 @@ class ChainModel:
     catheter_friction: float = 0.0
     lip_force: float = 0.0
 
-    @property
+    @cached_property
     def can_slide(self) -> bool:
-        """True when the clot is held by friction (it may slide), False when bonded."""
+        """True when the clot is held by friction (it may slide), False when bonded
+        (computed once: a sweep asks it several times per case)."""
         return not bool(np.any(self.fixed))
 
     @property

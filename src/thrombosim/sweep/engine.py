@@ -227,29 +227,50 @@ def _pool_context(mp):
     return mp.get_context("fork")
 
 
-def _run_pool(tasks: Iterator[Task], args: tuple, workers: int) -> Iterator[Done]:
-    import concurrent.futures as cf
-    import multiprocessing as mp
+class _PoolRun:
+    """Blocks computed on a local pool of processes, started at once (the first blocks are
+    submitted when it is made, so the workers compute while this process goes on, e.g.
+    creating the store); iterate for the finished blocks in the order they finish,
+    :meth:`close` to stop the pool (pending blocks are cancelled)."""
 
-    ctx = _pool_context(mp)
-    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
-                                  initializer=_ignore_sigint)
-    numbers: dict = {}
+    def __init__(self, tasks: Iterator[Task], args: tuple, workers: int) -> None:
+        import concurrent.futures as cf
+        import itertools
+        import multiprocessing as mp
 
-    def submit(task: Task):
-        fut = pool.submit(compute_cases, *args, task[1])
-        numbers[fut] = task[0]
-        return fut
+        self._cf, self._islice = cf, itertools.islice
+        self._pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context(mp),
+                                            initializer=_ignore_sigint)
+        self._args, self._tasks = args, iter(tasks)
+        self._numbers: dict = {}
+        self._pending: set = set()
+        self._limit = workers * BLOCKS_IN_FLIGHT_PER_WORKER
+        try:
+            self._refill()
+        except BaseException:
+            self.close()
+            raise
 
-    def wait_one(pending: set):
-        done, rest = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
-        return done, rest
+    def _refill(self) -> None:
+        for task in self._islice(self._tasks, self._limit - len(self._pending)):
+            fut = self._pool.submit(compute_cases, *self._args, task[1])
+            self._numbers[fut] = task[0]
+            self._pending.add(fut)
 
-    try:
-        for fut in _bounded(submit, tasks, workers * BLOCKS_IN_FLIGHT_PER_WORKER, wait_one):
-            yield numbers.pop(fut), fut.result()
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    def __iter__(self) -> Iterator[Done]:
+        try:
+            while self._pending:
+                done, self._pending = self._cf.wait(self._pending,
+                                                    return_when=self._cf.FIRST_COMPLETED)
+                self._refill()  # keep the workers busy while the finished blocks are written
+                for fut in done:
+                    yield self._numbers.pop(fut), fut.result()
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Stop the pool, cancelling the blocks not started."""
+        self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 def connect(address: str):
@@ -461,32 +482,49 @@ def run_spec(spec: SweepSpec, output: str | Path, *, workers: int | None = None,
     from thrombosim.engines import import_optional
 
     import_optional("zarr", "sweep", "the sweep store")
-    if not continuing:
+    if continuing:
+        group = store.open_group(output)
+        chunks = store.chunk_shape(group)
+        all_blocks = store.blocks(spec.shape, chunks)
+        done = store.done_blocks(group, all_blocks)
+    else:
         if block_cases is None:
             spread = max(1, -(-spec.n_cases // (max(n_local, 2) * 8)))
             block_cases = min(store.DEFAULT_BLOCK_CASES, spread)
-        _create(spec, output, base_toml, values, block_cases, overwrite=overwrite,
-                inputs=inputs)
-    group = store.open_group(output)
-    all_blocks = store.blocks(spec.shape, store.chunk_shape(group))
-    done = store.done_blocks(group, all_blocks)
+        chunks = store.block_shape(spec.shape, block_cases)
+        all_blocks = store.blocks(spec.shape, chunks)
+        done = set()
     todo = [j for j in range(len(all_blocks)) if j not in done]
     grid = spec.grid_values() if spec.kind == "grid" else values
     flat = {j: store.block_indices(spec.shape, all_blocks[j]) for j in todo}
     report = SweepReport(output, spec.n_cases)
-    if on_start is not None:
-        on_start(sum(len(flat[j]) for j in todo), spec.n_cases)
     tasks = ((j, grid[flat[j]]) for j in todo)
     args = (base.to_dict(), base.name, base.base_dir, spec.fields)
     client = None
-    if scheduler is not None:
-        client = connect(scheduler) if isinstance(scheduler, str) else scheduler
-        results = _run_dask(tasks, args, client)
-    elif n_local == 1 or len(todo) <= 1:
-        results = _run_serial(tasks, args)
-    else:
-        _warm_up(base)
-        results = _run_pool(tasks, args, min(n_local, len(todo)))
+    results: Any = None
+    try:
+        if scheduler is None and n_local > 1 and len(todo) > 1:
+            # the local pool starts first: its workers compute the first blocks while this
+            # process creates the store (on two cores that hides most of its cost)
+            _warm_up(base)
+            results = _PoolRun(tasks, args, min(n_local, len(todo)))
+        if not continuing:
+            _create(spec, output, base_toml, values, block_cases, overwrite=overwrite,
+                    inputs=inputs)
+            group = store.open_group(output)
+            if store.chunk_shape(group) != tuple(chunks):  # pragma: no cover - a bug guard
+                raise RuntimeError("sweep store created with other blocks than computed")
+        if on_start is not None:
+            on_start(sum(len(flat[j]) for j in todo), spec.n_cases)
+        if results is None and scheduler is not None:
+            client = connect(scheduler) if isinstance(scheduler, str) else scheduler
+            results = _run_dask(tasks, args, client)
+        elif results is None:
+            results = _run_serial(tasks, args)
+    except BaseException:
+        if results is not None:
+            results.close()
+        raise
     try:
         for j, (outcome, rows, failed) in results:
             idx = flat.pop(j)
