@@ -403,6 +403,9 @@ def test_chart_specs_do_not_depend_on_the_values():
         names = {layer["data"]["name"] for layer in a["layer"]}
         assert names == set(a["datasets"])  # every layer reads a table of its own name
         assert a["usermeta"]["embedOptions"]["renderer"] == "canvas"
+        # no work per point the canvas does not show: no ARIA text, no parsing of columns
+        assert a["config"]["aria"] is False
+        assert all(layer["data"]["format"] == {"parse": None} for layer in a["layer"])
     assert not specs[0][0]["datasets"]["lines"].equals(specs[1][0]["datasets"]["lines"])
 
 

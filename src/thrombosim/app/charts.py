@@ -6,7 +6,9 @@ layer filters rows). So when an input changes, the page sends the same spec with
 and the browser swaps the data of the chart it already has, instead of building a new one
 (which takes far longer). The browser evaluates Vega expressions with an interpreter, so
 the specs avoid expressions per row: no filter transforms, no checks for invalid values
-(the tables hold finite numbers only). Every table comes from the functions of
+beyond the two per point Vega-Lite always adds (the tables hold finite numbers only), no
+parsing of the tables' columns (they arrive as numbers) and no accessibility description per
+point (a canvas drawing has no elements to describe). Every table comes from the functions of
 :mod:`thrombosim.app.logic`, i.e. from the runs of :func:`thrombosim.simulate`; nothing
 is computed here.
 """
@@ -26,8 +28,14 @@ Spec = dict[str, Any]
 HEIGHT = 260
 #: above this many slices the slices are coloured along a scale, not one colour each [-]
 MANY_SLICES = 10
-#: no per-row checks of invalid values (every table is finite)
-CONFIG = {"mark": {"invalid": "show"}}
+#: no per-row checks of invalid values (every table is finite) and no per-row ARIA
+#: description: Vega-Lite otherwise formats every point of every line into a text (with the
+#: parsing below, about half of the browser's work redrawing a chart), for elements a canvas
+#: drawing does not have
+CONFIG = {"mark": {"invalid": "show"}, "aria": False}
+#: the format of every table: no parsing (each column arrives typed, from Arrow); without
+#: it Vega-Lite converts the x column of a line to numbers again, row by row
+TABLE_FORMAT = {"parse": None}
 
 
 #: drawn on a canvas: a new table redraws it at once, where an SVG drawing would be
@@ -36,7 +44,9 @@ EMBED = {"embedOptions": {"renderer": "canvas"}}
 
 
 def chart(layers: list[Spec], tables: dict[str, Any], **props: Any) -> Spec:
-    """A layered spec whose layers read the named ``tables`` (``{"data": {"name": ...}}``)."""
+    """A layered spec whose layers read the named ``tables`` (``{"data": {"name": ...}}``),
+    each without parsing (:data:`TABLE_FORMAT`)."""
+    layers = [{**layer, "data": {**layer["data"], "format": TABLE_FORMAT}} for layer in layers]
     return {**props, "config": CONFIG, "usermeta": EMBED, "layer": layers, "datasets": tables}
 
 
