@@ -39,7 +39,7 @@ from thrombosim.solvers.base import (
     SolverOptions,
     Status,
     check_cost,
-    output_times,
+    output_steps,
 )
 from thrombosim.solvers.records import ChainArrays, LoadArrays, OutputBuffers, WallArrays
 
@@ -154,8 +154,8 @@ def _prepare(case: Case) -> _Prepared:
     model = build_chain(case)
     options = SolverOptions.from_case(case)
     n_sub, dt_stable = ex.substep_plan(model, options)
-    times = output_times(options)
-    check_cost(model, options, n_sub, times.size)
+    n_out = output_steps(options)  # the count only: no array of times per case
+    check_cost(model, options, n_sub, n_out + 1)
     p_contact = 0.0
     if (LateralStress(case.clot.lateral_stress) is LateralStress.CONTACT_PRESSURE
             and model.contact_pressure > 0):
@@ -169,7 +169,7 @@ def _prepare(case: Case) -> _Prepared:
               case.failure.stress_limit, math.inf if strain_limit is None else strain_limit,
               1e-4 * model.slice_length if model.can_slide else math.inf,
               float(model.relief)]
-    ints = [n_sub, times.size - 1, max(options.output_every, 1),
+    ints = [n_sub, n_out, max(options.output_every, 1),
             int(ex.stops_at_extraction(model, options)),
             int(ReducedSection(case.clot.section) is ReducedSection.INCOMPRESSIBLE),
             int(model.can_slide), int(model.spatial_capacity)]

@@ -17,6 +17,7 @@ magnitude [Pa] and must not exceed one atmosphere (a vacuum cannot pull harder).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import logging
 import math
 from collections.abc import Mapping, Sequence
@@ -909,7 +910,7 @@ def unused_field_warnings(case: Case) -> list[str]:
     if solver.method != "newmark" and _differs(solver, "alpha"):
         rows.append(("solver.alpha", f"only newmark uses it, not {solver.method}"))
     uses = CONTACT_MODELS[contact.model].uses
-    for f in dataclasses.fields(contact):  # fields with a default that this model ignores
+    for f in _fields_by_name(type(contact)).values():  # defaults this model ignores
         if (f.default is not None and f.name not in uses and f.name not in ("model", "length")
                 and _differs(contact, f.name)):
             rows.append((f"contact.{f.name}", f"the contact model '{contact.model}' does not "
@@ -941,9 +942,16 @@ def unused_field_warnings(case: Case) -> list[str]:
     return [f"{key} is set but not used: {why}" for key, why in rows]
 
 
+@functools.lru_cache(maxsize=64)
+def _fields_by_name(cls: type) -> dict[str, dataclasses.Field]:
+    """The dataclass fields of a section class by name (looked up once per class: a sweep
+    checks every case)."""
+    return {f.name: f for f in dataclasses.fields(cls)}
+
+
 def _differs(section: Any, name: str) -> bool:
     """True if the field ``name`` of ``section`` is not at its default."""
-    f = {f.name: f for f in dataclasses.fields(section)}[name]
+    f = _fields_by_name(type(section))[name]
     value = getattr(section, name)
     if name == "pressure":  # stored as its magnitude
         return abs(value) != abs(f.default)

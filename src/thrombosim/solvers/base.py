@@ -656,9 +656,14 @@ def get_solver(name: str) -> Solver:
     return SOLVERS[name]()
 
 
-def output_times(options: SolverOptions) -> np.ndarray:
-    """Output instants 0, dt, 2 dt, ... up to the duration [s]."""
+def output_steps(options: SolverOptions) -> int:
+    """Number of output steps n: the instants are 0, dt, ..., n dt (the duration)."""
     n = int(round(options.duration / options.output_step))
     if not math.isfinite(n) or n < 1:  # pragma: no cover - validated in the case
         raise ParameterError("solver.time_step", options.output_step, "<= solver.duration")
-    return np.arange(n + 1) * options.output_step
+    return n
+
+
+def output_times(options: SolverOptions) -> np.ndarray:
+    """Output instants 0, dt, 2 dt, ... up to the duration [s]."""
+    return np.arange(output_steps(options) + 1) * options.output_step
