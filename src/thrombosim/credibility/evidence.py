@@ -389,9 +389,10 @@ def chain_vs_fem() -> Evidence:
     dynamic = _chain_vs_fem_dynamic(rows)
     if dynamic is not None:
         met = met and dynamic["worst_ms"] <= DYNAMIC_ONSET_TOLERANCE_MS
-        finding += (f" Dynamic slide-out (2 kPa over 25 ms, coarse mesh): the chain's onset "
-                    f"and times to 0.5 and 1 mm within {dynamic['worst_ms']:.2g} ms of the "
-                    f"FEM's (tolerance {DYNAMIC_ONSET_TOLERANCE_MS:g} ms).")
+        finding += (f" Dynamic slide-out ({dynamic['load']}, coarse mesh): the chain's "
+                    "onset and times to 0.5, 1 and 2 mm (explicit and Newmark) within "
+                    f"{dynamic['worst_ms']:.2g} ms of the FEM's (tolerance "
+                    f"{DYNAMIC_ONSET_TOLERANCE_MS:g} ms).")
     return Evidence(
         "Model form", "Chain against a 3D nonlinear FEM model",
         "the 1D chain reproduces the 3D hyperelastic FEM elongation and stress of the free "
@@ -400,9 +401,10 @@ def chain_vs_fem() -> Evidence:
         rows, met, finding)
 
 
-#: Largest difference of the chain's slide-out times (onset, proximal face at 0.5 and 1 mm)
-#: from the FEM's accepted by :func:`chain_vs_fem` [ms].
-DYNAMIC_ONSET_TOLERANCE_MS = 1.5
+#: Largest difference of the chain's slide-out times (onset, proximal face at 0.5, 1 and
+#: 2 mm) from the FEM's accepted by :func:`chain_vs_fem` [ms]: about a tenth of the times
+#: compared (4 to 7 ms after the load starts).
+DYNAMIC_ONSET_TOLERANCE_MS = 0.5
 
 
 def _chain_vs_fem_contact(rows: list) -> float | None:
@@ -435,7 +437,8 @@ def _chain_vs_fem_dynamic(rows: list) -> dict | None:
     data = _fem_reference("dynamic-slide-10mm", "comparison.json")
     if data is None:
         return None
-    from thrombosim.fem.reference import chain_slide_times
+    from thrombosim.case.casefile import load_case
+    from thrombosim.fem.reference import REFERENCE_DIR, chain_slide_times
 
     fem = data["solutions"]["fem"]
     worst = 0.0
@@ -443,12 +446,15 @@ def _chain_vs_fem_dynamic(rows: list) -> dict | None:
         chain = chain_slide_times("dynamic-slide-10mm", method)
         for key, label in (("onset_ms", "sliding onset [ms]"),
                            ("proximal_0.5mm_ms", "proximal face at 0.5 mm [ms]"),
-                           ("proximal_1mm_ms", "proximal face at 1 mm [ms]")):
+                           ("proximal_1mm_ms", "proximal face at 1 mm [ms]"),
+                           ("proximal_2mm_ms", "proximal face at 2 mm [ms]")):
             d = chain[key] - fem[key]
             worst = max(worst, abs(d))
             rows.append((f"10mm slide-out, {method}", label, f"{chain[key]:.3g}",
                          f"{fem[key]:.3g}", f"{d:+.2g} ms"))
-    return {"worst_ms": worst}
+    suction = load_case(REFERENCE_DIR / "dynamic-slide-10mm" / "case.toml").suction
+    load = f"{abs(suction.pressure) * 1e-3:g} kPa ramped over {suction.rise_time * 1e3:g} ms"
+    return {"worst_ms": worst, "load": load}
 
 
 def bench_validation() -> Evidence:

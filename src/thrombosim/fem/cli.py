@@ -40,7 +40,7 @@ def add_fem_parser(subparsers: Any) -> argparse.ArgumentParser:
                     "case.toml into the output folder. Needs gmsh, meshio and ccx; all "
                     "three and every option are checked before meshing.")
     cli_common.add_case_arguments(p)
-    p.add_argument("--stage", help="bonded (default), contact or dynamic (experimental)")
+    p.add_argument("--stage", help="bonded (default), contact or dynamic (hours of CalculiX)")
     p.add_argument("--mesh", help="coarse, medium (default) or fine")
     p.add_argument("--element-size", help='clot element size, e.g. "0.4 mm"')
     p.add_argument("--artery-element-size", help='artery element size, e.g. "1 mm"')
@@ -130,9 +130,9 @@ def cmd_fem(args: argparse.Namespace) -> int:
 
         check_comparable(case, setup)  # refuse before meshing what compare would refuse
     if setup.stage == "dynamic":
-        print("thrombosim: warning: the FEM stage 'dynamic' is experimental: its *DYNAMIC, "
-              "EXPLICIT deck has not been validated against an independent solution",
-              file=sys.stderr)
+        print("thrombosim: note: the FEM stage 'dynamic' (explicit, fixed increment with "
+              "selective mass scaling) is checked against the chain on one case only, and "
+              "costs about an hour of CalculiX per 10 ms on the coarse mesh", file=sys.stderr)
     result = run_fem(case, setup, args.output, overwrite=args.overwrite,
                      inputs=cli_common.case_inputs(case, args))
     s = result.summary

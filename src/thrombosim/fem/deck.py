@@ -44,9 +44,10 @@ ramp differs between ``*STATIC`` and ``*DYNAMIC``):
     Unosson 2005, Int. J. Numer. Meth. Eng. 63: mass added to the deformation modes of
     the elements whose estimate is below the increment, none to their rigid
     translation): at 2e-6 s it
-    scales nearly every element (3574 of 3589), 12 500 increments for 25 ms at about
-    1.1 s each, as much as without scaling (1.3 s): the surface-to-surface contact,
-    re-made every increment, dominates. Node-to-surface contact costs 0.08 s per
+    scales nearly every element (3574 of 3589) at 0.66 to 1.1 s per increment, about as
+    much as without scaling (1.3 s): the surface-to-surface contact, re-made every
+    increment, dominates. The reference slide-out (5,000 increments over 10 ms) took
+    3,316 s. Node-to-surface contact costs 0.08 s per
     increment, but its static fit step did not converge (too many cutbacks, the residual
     force stuck near 2e-4 N with 300 contact springs). At 5e-6 s the artificial energy
     CalculiX reports for the scaling grew to 16 000 times the kinetic energy within

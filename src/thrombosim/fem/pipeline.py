@@ -430,8 +430,9 @@ def run_fem(case, setup: FemSetup | None = None, out_dir: str | Path | None = No
         check_output_dir(out_dir, "fem", overwrite, inputs)
     check_engines(vtu=out_dir is not None)
     if model.stage == "dynamic":
-        log.warning("FEM stage 'dynamic' is experimental: the *DYNAMIC, EXPLICIT deck is "
-                    "written but has not been validated against an independent solution")
+        log.warning("FEM stage 'dynamic': checked against the chain on one case only "
+                    "(the dynamic-slide-10mm reference); about an hour of CalculiX per 10 ms "
+                    "on the coarse mesh")
     title = f"thrombosim {getattr(case, 'name', 'case')} stage={model.stage}"
     if out_dir is None:
         with tempfile.TemporaryDirectory(prefix="thrombosim-fem-") as tmp:

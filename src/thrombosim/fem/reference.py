@@ -11,7 +11,7 @@ without the output folder, is stored with each output):
   comparison of an existing folder without CalculiX);
 - ``contact-convergence``: the sliding force on three meshes and its GCI;
 - ``dynamic-slide``: the dynamic stage under a suction ramp against the chain's explicit
-  and Newmark time histories (``dynamic-slide-<L>mm/``; hours with one thread, see
+  and Newmark time histories (``dynamic-slide-<L>mm/``; about an hour with one thread, see
   :mod:`thrombosim.fem.deck`).
 """
 
@@ -362,11 +362,15 @@ def contact_convergence(out_dir: Path, length: str = "10 mm",
     return data
 
 
-#: Suction of the dynamic slide-out: a ramp of 2 kPa over 25 ms on the clot face (the
-#: load rises at 0.57 N/s, beats the fit's friction, about 5 mN, near 9 ms, and the chain's
-#: clot leaves the 6 mm contact zone before 25 ms).
-DYNAMIC_SUCTION = {"suction.pressure": "2 kPa", "suction.profile": "ramp",
-                   "suction.rise_time": "25 ms", "solver.duration": "25 ms"}
+#: Suction of the dynamic slide-out: a ramp of 4 kPa over 10 ms on the clot face (the
+#: load rises at 2.9 N/s and beats the fit's friction, about 5 mN, near 2.8 ms; the chain's
+#: proximal face has moved 5 mm at 10 ms). Fast enough that the explicit FEM run, at its
+#: fixed increment of :data:`DYNAMIC_INCREMENT`, costs about 1.5 h on one thread.
+DYNAMIC_SUCTION = {"suction.pressure": "4 kPa", "suction.profile": "ramp",
+                   "suction.rise_time": "10 ms", "solver.duration": "10 ms"}
+
+#: Fixed increment of the explicit FEM step [s] (the deck module gives why and its cost).
+DYNAMIC_INCREMENT = 2e-6
 
 #: Distal face displacement that marks the sliding onset [m]: above the FEM's stick
 #: displacement (the soft artery and the shear of the fitted length, about 0.1 mm at the
@@ -432,20 +436,30 @@ def _first_crossing(t: np.ndarray, y: np.ndarray, level: float) -> float | None:
 
 def _fem_dynamic_history(result) -> dict:
     """FEM time history of the dynamic step: time from the load start [s], load [N],
-    proximal and distal face mean axial displacement [m]."""
+    proximal and distal face mean axial displacement from the fitted state [m] (the fit
+    step leaves the distal face about 0.02 mm off its place: the chain starts at rest)."""
     from thrombosim.fem.pipeline import _face_mean
 
     h, model = result.history, result.model
     ux = h.nodal_displacement[..., 0]
     t0 = model.step_time  # the end of the static fit step: the load starts
     keep = h.time >= t0 * (1 - 1e-9)
-    return {"time": h.time[keep] - t0,
-            "load": h.load_factor[keep] * model.force,
-            "proximal": _face_mean(result.mesh, "proximal_face", ux)[keep],
-            "distal": _face_mean(result.mesh, "distal_face", ux)[keep]}
+    proximal = _face_mean(result.mesh, "proximal_face", ux)[keep]
+    distal = _face_mean(result.mesh, "distal_face", ux)[keep]
+    return {"time": h.time[keep] - t0, "load": h.load_factor[keep] * model.force,
+            "proximal": proximal - proximal[0], "distal": distal - distal[0]}
 
 
-def dynamic_comparison(case, setup, result, wall_time_s: float | None = None) -> dict:
+def _fem_run_facts(case, setup, result, wall_time_s: float | None) -> dict:
+    """What a comparison records of the FEM run besides its history."""
+    return {"case": case.name, "stage": result.model.stage,
+            "element_size_mm": float(setup.clot_element_size * 1e3),
+            "nodes": result.mesh.n_nodes, "elements": result.mesh.n_elements,
+            "ccx_time_s": result.summary.get("ccx_time_s"), "fem_wall_time_s": wall_time_s,
+            "threads": setup.threads, "peak_force_N": float(result.model.force)}
+
+
+def dynamic_comparison(case, setup, fem: dict, facts: dict) -> dict:
     """FEM dynamic slide-out vs the chain's explicit and Newmark solutions.
 
     Parameters
@@ -454,36 +468,33 @@ def dynamic_comparison(case, setup, result, wall_time_s: float | None = None) ->
         The FEM run's case (:func:`dynamic_case`).
     setup : FemSetup
         Its FEM options.
-    result : FemResult
-        The finished run (mesh and history).
-    wall_time_s : float, optional
-        Wall time of the FEM run [s].
+    fem : dict
+        The FEM history: ``time`` from the load start [s], ``load`` [N], ``proximal`` and
+        ``distal`` face mean displacement from the fitted state [m] (arrays).
+    facts : dict
+        What is recorded of the FEM run (mesh size, CPU times, ...).
 
     Returns
     -------
     dict
-        ``history`` (common times from the load start [ms], load [mN], proximal and
-        distal face displacement [mm] of the FEM and each chain solution), ``onset``
-        (time the distal face passes :data:`ONSET_DISPLACEMENT` [ms]), the times at
-        which the proximal face passes 0.5, 1 and 2 mm [ms], the largest difference of the
+        ``facts``, ``history`` (common times from the load start [ms], load [mN], proximal
+        and distal face displacement [mm] of the FEM and each chain solution), ``onset``
+        (time the distal face passes :data:`ONSET_DISPLACEMENT` [ms]), the times at which
+        the proximal face passes 0.5, 1 and 2 mm [ms], the largest difference of the
         proximal displacement up to :data:`DYNAMIC_WINDOW` [mm], CPU times [s].
     """
     from thrombosim import simulate
 
-    fem = _fem_dynamic_history(result)
-    t = fem["time"]
-    out = {"case": case.name, "stage": result.model.stage,
-           "element_size_mm": float(setup.clot_element_size * 1e3),
-           "nodes": result.mesh.n_nodes, "elements": result.mesh.n_elements,
-           "ccx_time_s": result.summary.get("ccx_time_s"), "fem_wall_time_s": wall_time_s,
-           "threads": setup.threads, "peak_force_N": float(result.model.force),
-           "onset_displacement_mm": ONSET_DISPLACEMENT * 1e3,
+    t = np.asarray(fem["time"], dtype=float)
+    fem_p = np.asarray(fem["proximal"], dtype=float)
+    fem_d = np.asarray(fem["distal"], dtype=float)
+    out = {**facts, "onset_displacement_mm": ONSET_DISPLACEMENT * 1e3,
            "window_proximal_mm": DYNAMIC_WINDOW * 1e3, "solutions": {}}
-    hist = {"time_ms": (t * 1e3).tolist(), "load_mN": (fem["load"] * 1e3).tolist(),
-            "fem_proximal_mm": (fem["proximal"] * 1e3).tolist(),
-            "fem_distal_mm": (fem["distal"] * 1e3).tolist()}
+    hist = {"time_ms": (t * 1e3).tolist(),
+            "load_mN": (np.asarray(fem["load"], dtype=float) * 1e3).tolist(),
+            "fem_proximal_mm": (fem_p * 1e3).tolist(), "fem_distal_mm": (fem_d * 1e3).tolist()}
 
-    out["solutions"]["fem"] = slide_measures(t, fem["proximal"], fem["distal"])
+    out["solutions"]["fem"] = slide_measures(t, fem_p, fem_d)
     for method in ("explicit", "newmark"):
         chain_case = dynamic_chain_case(case, setup, method)
         t0 = time.process_time()
@@ -499,7 +510,7 @@ def dynamic_comparison(case, setup, result, wall_time_s: float | None = None) ->
         hist[f"{method}_distal_mm"] = [float(x) * 1e3 for x in d_at] + [None] * int(
             (~inside).sum())
         window = inside.copy()
-        window[inside] = np.maximum(p_at, fem["proximal"][inside]) <= DYNAMIC_WINDOW
+        window[inside] = np.maximum(p_at, fem_p[inside]) <= DYNAMIC_WINDOW
         m.update({
             "cpu_time_s": cpu, "status": str(r.output.status.value),
             "slices": chain_case.clot.slices,
@@ -508,7 +519,7 @@ def dynamic_comparison(case, setup, result, wall_time_s: float | None = None) ->
                                     else 1e3 * r.summary["slip_onset_force_N"]),
             "extraction_time_ms": _ms(r.summary["extraction_time_s"]),
             "max_proximal_difference_in_window_mm": float(
-                np.max(np.abs(p_at - fem["proximal"][inside])[window[inside]]) * 1e3),
+                np.max(np.abs(p_at - fem_p[inside])[window[inside]]) * 1e3),
             "onset_vs_fem_ms": _diff(m["onset_ms"], out["solutions"]["fem"]["onset_ms"])})
         for lv in SLIDE_LEVELS:
             key = f"proximal_{lv * 1e3:g}mm_ms"
@@ -517,6 +528,56 @@ def dynamic_comparison(case, setup, result, wall_time_s: float | None = None) ->
         out["solutions"][method] = m
     out["history"] = hist
     return out
+
+
+def _write_dynamic(folder: Path, comparison: dict) -> None:
+    """``comparison.json`` and ``time_history.csv`` of a dynamic reference folder, each
+    through a temporary name."""
+    import csv
+
+    from thrombosim.cli_common import dumps
+
+    tmp = folder / ".comparison.json.tmp"
+    tmp.write_text(dumps(comparison) + "\n")
+    tmp.replace(folder / "comparison.json")
+    h = comparison["history"]
+    tmp = folder / ".time_history.csv.tmp"
+    with open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(list(h))
+        for row in zip(*h.values(), strict=True):
+            w.writerow(["" if x is None else f"{x:.6g}" for x in row])
+    tmp.replace(folder / "time_history.csv")
+
+
+def dynamic_comparison_again(folder: Path) -> dict:
+    """The comparison of a dynamic reference folder redone from its files (the chain re-run,
+    CalculiX not): the FEM history of ``time_history.csv``, displacements taken from the
+    first row (the fitted state), and the run facts of ``comparison.json``."""
+    import csv
+    import json
+
+    import thrombosim
+    from thrombosim.fem.options import FemSetup
+
+    folder = Path(folder)
+    summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+    setup = FemSetup.from_mapping(summary["setup"], path="summary.json setup")
+    case = thrombosim.load_case(folder / "case.toml")
+    with open(folder / "time_history.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    col = {k: np.array([float(r[k]) for r in rows]) for k in
+           ("time_ms", "load_mN", "fem_proximal_mm", "fem_distal_mm")}
+    fem = {"time": col["time_ms"] * 1e-3, "load": col["load_mN"] * 1e-3,
+           "proximal": (col["fem_proximal_mm"] - col["fem_proximal_mm"][0]) * 1e-3,
+           "distal": (col["fem_distal_mm"] - col["fem_distal_mm"][0]) * 1e-3}
+    old = json.loads((folder / "comparison.json").read_text(encoding="utf-8"))
+    facts = {k: old.get(k) for k in ("case", "stage", "element_size_mm", "nodes", "elements",
+                                     "ccx_time_s", "fem_wall_time_s", "threads",
+                                     "peak_force_N", "fem_dir")}
+    comparison = dynamic_comparison(case, setup, fem, facts)
+    _write_dynamic(folder, comparison)
+    return comparison
 
 
 #: Proximal displacements whose passing times are compared [m].
@@ -615,7 +676,6 @@ def dynamic_slide(out_dir: Path, length: str = "10 mm", mesh: str = "coarse",
     dict
         The comparison.
     """
-    import csv
     import json
 
     from thrombosim.cli_common import dumps
@@ -626,26 +686,22 @@ def dynamic_slide(out_dir: Path, length: str = "10 mm", mesh: str = "coarse",
     if tmp.exists():
         shutil.rmtree(tmp)
     case = dynamic_case(length)
-    # a static fit step, then *DYNAMIC, EXPLICIT with a fixed increment of 2e-6 s
-    # (8e-5 of the 25 ms ramp: 12500 increments), CalculiX's selective mass scaling
-    # raising the stable increment of the elements whose estimate is below it (the deck
-    # module gives the measured costs)
+    # a static fit step, then *DYNAMIC, EXPLICIT with the fixed increment
+    # DYNAMIC_INCREMENT (5000 increments over the 10 ms ramp), CalculiX's selective mass
+    # scaling raising the stable increment of the elements whose estimate is below it (the
+    # deck module gives the measured costs)
+    fraction = DYNAMIC_INCREMENT / case.solver.duration
     setup = FemSetup.from_mapping({
-        "stage": "dynamic", "mesh": mesh, "initial_increment": 8e-5,
-        "max_increment": 8e-5, "max_increments": 100000, "output_points": 20,
+        "stage": "dynamic", "mesh": mesh, "initial_increment": fraction,
+        "max_increment": fraction, "max_increments": 100000, "output_points": 40,
         "slide_distance": "0 mm", "threads": threads, "timeout": "24 h"})
     t0 = time.perf_counter()
     result = run_fem(case, setup, tmp)
     wall = time.perf_counter() - t0
-    comparison = dynamic_comparison(case, setup, result, wall)
-    comparison["fem_dir"] = out_dir.name  # a name, never a path of this machine
-    (tmp / "comparison.json").write_text(dumps(comparison) + "\n")
-    h = comparison["history"]
-    with open(tmp / "time_history.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(list(h))
-        for row in zip(*h.values(), strict=True):
-            w.writerow(["" if x is None else f"{x:.6g}" for x in row])
+    facts = _fem_run_facts(case, setup, result, wall)
+    facts["fem_dir"] = out_dir.name  # a name, never a path of this machine
+    comparison = dynamic_comparison(case, setup, _fem_dynamic_history(result), facts)
+    _write_dynamic(tmp, comparison)
     summary = json.loads((tmp / "summary.json").read_text())
     summary["wall_time_s"] = wall
     (tmp / "summary.json").write_text(dumps(summary) + "\n")
@@ -693,8 +749,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--slide", default="0.5 mm", help="contact-slide: pull of the proximal "
                    "face")
-    p.add_argument("--compare-only", action="store_true", help="contact-slide: compare the "
-                   "existing folder again (chain re-run, CalculiX not)")
+    p.add_argument("--compare-only", action="store_true", help="contact-slide, "
+                   "dynamic-slide: compare the existing folder again (chain re-run, CalculiX "
+                   "not)")
     p.add_argument("--sizes", default="", help="contact-convergence: clot element sizes "
                    "[mm], coarse first, e.g. 1.3,1,0.75 (default: CONTACT_STUDY_SIZES_MM)")
     p.add_argument("--out", default=str(REFERENCE_DIR))
@@ -705,6 +762,9 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     if args.what == "dynamic-slide":
         folder = out / f"dynamic-slide-{args.length.replace(' ', '')}"
+        if args.compare_only:  # the folder and its COMMAND stay; the comparison is redone
+            dynamic_comparison_again(folder)
+            return 0
         dynamic_slide(folder, args.length, args.mesh, args.threads)
         (folder / "COMMAND").write_text(command + "\n")
         return 0
