@@ -679,8 +679,10 @@ def _explicit_steps(st, ch, wall, load, circ, out, obs, frac, t0, dt, n_sub, n_o
             frag_now = acc[OBS_FRAG_ROW] < 0.0
             for i in range(n):
                 strain = (u[i] - u[i + 1]) / ch.length
-                torque = (ch.k_psi[i] * (psi[i] - psi[i + 1])
-                          + ch.c_psi[i] * (vpsi[i] - vpsi[i + 1])) * obs.radius
+                torque = 0.0  # without torsion the twist and its rate stay 0
+                if torsion:
+                    torque = (ch.k_psi[i] * (psi[i] - psi[i + 1])
+                              + ch.c_psi[i] * (vpsi[i] - vpsi[i + 1])) * obs.radius
                 sy = 0.0
                 if obs.p_contact > 0.0:
                     sy = -obs.p_contact * contact_fraction(obs.centre[i], ch.length,
