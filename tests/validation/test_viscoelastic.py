@@ -282,3 +282,46 @@ def test_bad_fields_are_named(over, field):
         _bar(0.5, **over)
     # a range error names the entry of the material list, a missing field its section
     assert err.value.field in (field, field.replace("clot.material", "clot.material[0]"))
+
+
+# a clot whose distal half stiffens 100-fold at 5 % strain (Newton overshoots the kink on a
+# large step and the step is cut) and whose proximal half is a Zener solid
+_CUT_MATERIALS = [
+    {"model": "table", "strain": [0, 0.05, 0.1, 2.0], "stress": [0, 1, 100, 120],
+     "stress_unit": "kPa", "end": "5 mm"},
+    {"model": "zener", "youngs_modulus": "10 kPa", "relaxation_modulus": "10 kPa",
+     "relaxation_time": "50 ms", "start": "5 mm"}]
+_CUT_CASE = {"clot.material": _CUT_MATERIALS, "clot.slices": 10, "contact.length": "2 mm",
+             "suction.profile": "ramp", "suction.rise_time": "40 ms",
+             "suction.pressure": "8 kPa", "solver.duration": "200 ms",
+             "solver.method": "quasi-static"}
+
+
+def test_maxwell_stress_survives_newton_step_cuts():
+    """Steps that Newton fails on are retried from the accepted Maxwell stress: with step
+    cuts (10 and 50 ms output steps) the Maxwell stress and the displacements converge to a
+    fine cut-free run (0.25 ms): observed order 1.6 between 50 and 10 ms (at least 1.3
+    asserted), and at 10 ms within 2e-3 of it (measured 5.5e-4 and 2.2e-4). A
+    Maxwell stress committed in a rejected attempt would leave an error of the size of that
+    attempt's strain jump, which no step refinement removes."""
+    from casebuilder import make_case
+
+    from thrombosim.model.materials import ZENER
+
+    fine = thrombosim.simulate(make_case({**_CUT_CASE, "solver.time_step": "0.25 ms"}))
+    assert fine.output.step_cuts == 0
+    q_ref, u_ref = fine.output.maxwell_stress[:, :-1], fine.output.u
+    zener = build_chain(fine.case).kind == ZENER
+    assert zener.sum() == 5 and np.all(q_ref[:, ~zener] == 0.0)
+    errors = {}
+    for step_ms, every in ((10, 40), (50, 200)):
+        out = thrombosim.simulate(make_case({**_CUT_CASE,
+                                             "solver.time_step": f"{step_ms} ms"})).output
+        assert out.step_cuts >= 1, step_ms
+        q = out.maxwell_stress[:, :-1]
+        errors[step_ms] = (float(np.max(np.abs(q - q_ref[::every])) / np.max(np.abs(q_ref))),
+                           float(np.max(np.abs(out.u - u_ref[::every]))
+                                 / np.max(np.abs(u_ref))))
+    assert errors[10][0] <= 2e-3 and errors[10][1] <= 2e-3
+    order = math.log(errors[50][0] / errors[10][0]) / math.log(5.0)
+    assert order >= 1.3, (errors, order)
