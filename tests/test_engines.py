@@ -49,3 +49,21 @@ def test_log_tail_of_a_file_and_of_a_text(tmp_path):
     assert log_tail(f, 3) == "97\n98\n99"
     assert log_tail("a\nb\nc\n", 2) == "b\nc"
     assert log_tail(tmp_path / "missing.log") == ""
+
+
+def test_gmsh_session_sets_its_options_and_always_finalizes():
+    """The model and options are set inside the block; gmsh is finalised after it, also
+    when the block raises."""
+    gmsh = pytest.importorskip("gmsh")
+    from thrombosim.engines import gmsh_session
+
+    with gmsh_session("fem", "probe", {"General.NumThreads": 1}) as g:
+        assert g.isInitialized() == 1
+        assert g.model.getCurrent() == "probe"
+        assert g.option.getNumber("General.Terminal") == 0
+        assert g.option.getNumber("General.NumThreads") == 1
+    assert gmsh.isInitialized() == 0
+    with pytest.raises(RuntimeError, match="inside"):
+        with gmsh_session("fem", "probe"):
+            raise RuntimeError("inside")
+    assert gmsh.isInitialized() == 0

@@ -12,6 +12,8 @@ import os
 import shutil
 import subprocess
 from collections import deque
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -58,6 +60,38 @@ def import_gmsh(extra: str) -> ModuleType:
     """The gmsh module, or an error naming the extra and the system libraries."""
     return import_optional("gmsh", extra, hint="on a bare Debian machine the wheel also "
                            f"needs: apt-get install {GMSH_SYSTEM_LIBRARIES}")
+
+
+@contextmanager
+def gmsh_session(extra: str, model: str, options: dict[str, float] | None = None
+                 ) -> Iterator[ModuleType]:
+    """gmsh initialised without its terminal output, with one model ``model`` and the
+    numeric ``options`` set, finalised whatever happens in the block.
+
+    Parameters
+    ----------
+    extra : str
+        The package extra that brings gmsh (named if it is missing).
+    model : str
+        Name of the model added.
+    options : dict, optional
+        gmsh numeric options, e.g. ``{"General.NumThreads": 2}``.
+
+    Yields
+    ------
+    module
+        The gmsh module, ready to build the model.
+    """
+    gmsh = import_gmsh(extra)
+    gmsh.initialize(interruptible=False)  # keep the caller's signal handlers
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        for name, value in (options or {}).items():
+            gmsh.option.setNumber(name, value)
+        gmsh.model.add(model)
+        yield gmsh
+    finally:
+        gmsh.finalize()
 
 
 def require_executable(name: str, install_hint: str) -> str:

@@ -23,18 +23,13 @@ from thrombosim.fit.data import read_measured
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "joint_fit.py"
 KEYS = ["clot.material.c10", "clot.material.c01", "contact.friction_static"]
-C10, C01, MU = 6.0, 3.0, 0.4  # [kPa], [kPa], [-]
-LENGTH, DIAMETER = 8e-3, 4e-3  # tensile specimen [m]
+#: the example's true case and specimen (the example writes the files of the guide's
+#: command); the closed form the data are checked against is written here
+_TRUTH = runpy.run_path(str(EXAMPLE))
+C10, C01, MU = _TRUTH["C10"], _TRUTH["C01"], _TRUTH["MU"]  # [kPa], [kPa], [-]
+LENGTH, DIAMETER = _TRUTH["SPECIMEN"]  # tensile specimen [m]
 AREA = math.pi * DIAMETER ** 2 / 4
-TRUE_CASE = {
-    "clot": {"length": "10 mm", "diameter": "3 mm", "slices": 4,
-             "material": {"model": "mooney-rivlin", "c10": f"{C10} kPa", "c01": f"{C01} kPa"}},
-    "contact": {"model": "press-fit", "length": "6 mm", "interference": "0.4 mm",
-                "friction_static": MU},
-    "suction": {"pressure": "15 kPa", "profile": "ramp", "rise_time": "0.25 s"},
-    "solver": {"method": "newmark", "time_step": "1 ms", "duration": "0.25 s",
-               "stop_on_extraction": False},
-}
+TRUE_CASE = _TRUTH["TRUE_CASE"]
 
 
 def mr_force(stretch, c10: float, c01: float):
@@ -292,3 +287,32 @@ def test_a_bad_file_among_several_is_named(name, tmp_path, monkeypatch, capsys):
     assert str(bad) in err and word in err
     assert "tensile.csv" not in err
     assert not (tmp_path / "out").exists()
+
+
+def test_series_covariance_is_the_scatter_of_weighted_least_squares():
+    """On a straight line fitted to two series of different noise (200 points with sigma 1,
+    20 points with sigma 5) and equal weights, the covariance of the estimates computed
+    from each draw's residuals averages to the covariance of the estimates over 4000
+    independent draws, within 8 % per variance; one pooled variance (s^2 A^-1) would be
+    far off for the slope, which the short noisy series dominates."""
+    from thrombosim.fit.core import series_covariance
+
+    rng = np.random.default_rng(7)
+    x = np.concatenate([np.linspace(0.0, 0.2, 200), np.linspace(0.8, 1.0, 20)])
+    noise = np.concatenate([np.full(200, 1.0), np.full(20, 5.0)])
+    design = np.column_stack([np.ones_like(x), x])
+    truth = np.array([1.0, 2.0])
+    estimates, reported, pooled = [], [], []
+    for _ in range(4000):
+        y = design @ truth + noise * rng.standard_normal(x.size)
+        beta, *_ = np.linalg.lstsq(design, y, rcond=None)
+        r = design @ beta - y
+        cov, singular = series_covariance(design, r, [200, 20], 2)
+        assert not singular
+        estimates.append(beta)
+        reported.append(np.diag(cov))
+        pooled.append(np.diag(np.sum(r ** 2) / (x.size - 2)
+                              * np.linalg.inv(design.T @ design)))
+    empirical = np.var(np.array(estimates), axis=0, ddof=1)
+    np.testing.assert_allclose(np.mean(reported, axis=0), empirical, rtol=0.08)
+    assert np.mean(pooled, axis=0)[1] < 0.6 * empirical[1]

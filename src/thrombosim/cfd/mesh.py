@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from thrombosim.cfd.options import CfdSetup
-from thrombosim.engines import import_gmsh
+from thrombosim.engines import gmsh_session
 from thrombosim.errors import ParameterError
 from thrombosim.helix import HelixGeometry
 
@@ -210,14 +210,10 @@ def build_tip_mesh(geometry: HelixGeometry, setup: CfdSetup, path: str | os.Path
     -------
     TipMesh
     """
-    gmsh = import_gmsh("cfd")
     path = Path(path)
     n_around = setup.circumferential_cells
     c = _counts(geometry, n_around)
-    gmsh.initialize(interruptible=False)
-    try:
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.model.add("tip")
+    with gmsh_session("cfd", "tip") as gmsh:
         tip = tip_geometry(gmsh, geometry, setup)
         fluid, edges = list(tip.fluid), tip.layer_edges
         patches = _physical_groups(gmsh, fluid, c["R"], float(edges[-1]))
@@ -232,8 +228,6 @@ def build_tip_mesh(geometry: HelixGeometry, setup: CfdSetup, path: str | os.Path
         gmsh.option.setNumber("Mesh.SaveAll", 0)
         path.parent.mkdir(parents=True, exist_ok=True)
         gmsh.write(str(path))
-    finally:
-        gmsh.finalize()
     log.info("tip mesh: %d cells, %d layers, %s", cells, len(edges) - 1, path)
     return TipMesh(path=path, cells=cells, layer_edges=edges, rib_start=tip.rib_range[0],
                    rib_end=tip.rib_range[1], cells_around=n_around, patches=patches)

@@ -49,7 +49,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from thrombosim.cfd.stl import PrintOptions, printed_geometry
-from thrombosim.engines import import_gmsh
+from thrombosim.engines import gmsh_session
 from thrombosim.errors import CostError, SolverError
 from thrombosim.helix import HelixGeometry
 
@@ -207,14 +207,10 @@ def write_step(path: str | os.PathLike, geometry: HelixGeometry, options: PrintO
     check_turns(geometry, options)
     helix, _, wall, length = printed_geometry(geometry, options)
     expected = expected_volume(helix, wall, length) * 1e9
-    gmsh = import_gmsh("cfd")
     path = Path(path)
     target = path if path.suffix.lower() in STEP_SUFFIXES else path.with_name(
         path.name + ".step")
-    gmsh.initialize(interruptible=False)
-    try:
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.model.add("printed tip")
+    with gmsh_session("cfd", "printed tip") as gmsh:
         try:
             _build(gmsh.model.occ, helix, wall, length)
             gmsh.model.occ.synchronize()
@@ -232,8 +228,6 @@ def write_step(path: str | os.PathLike, geometry: HelixGeometry, options: PrintO
         finally:
             if target != path:
                 target.unlink(missing_ok=True)
-    finally:
-        gmsh.finalize()
     log.info("tip solid: %.9g mm^3 (closed form %.9g mm^3)", volume, expected)
     return TipSolid(volume=volume, expected=expected, stl_volume=stl_volume,
                     solids=len(solids), geometry=helix, wall=wall, length=length)

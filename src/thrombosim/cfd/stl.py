@@ -31,7 +31,7 @@ import numpy as np
 from thrombosim.case.fields import Section, integer, number, quantity
 from thrombosim.cfd.mesh import _layer_count, _sections, tip_geometry
 from thrombosim.cfd.options import CfdSetup
-from thrombosim.engines import import_gmsh
+from thrombosim.engines import gmsh_session
 from thrombosim.errors import CostError, SolverError
 from thrombosim.helix import HelixGeometry
 
@@ -182,18 +182,12 @@ def tip_surface(geometry: HelixGeometry, options: PrintOptions) -> TipSurface:
                         f"a surface of at most {MAX_TRIANGLES:,} triangles",
                         hint=f"about {estimate:,} estimated; fewer facets or a shorter tip")
     helix, setup, wall, length = printed_geometry(geometry, options)
-    gmsh = import_gmsh("cfd")
-    gmsh.initialize(interruptible=False)
-    try:
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.model.add("printed tip")
+    with gmsh_session("cfd", "printed tip") as gmsh:
         tip = tip_geometry(gmsh, helix, setup, wall)
         faces = _boundary_faces(gmsh, set(tip.rib) | set(tip.wall))
         gmsh.model.mesh.generate(2)
         tags, coords, _ = gmsh.model.mesh.getNodes()
         per_face = [_face_triangles(gmsh, s) for s in faces]
-    finally:
-        gmsh.finalize()
     index = np.full(int(tags.max()) + 1, -1, dtype=np.int64)
     index[tags.astype(np.int64)] = np.arange(len(tags))
     per_face = [index[t] for t in per_face]

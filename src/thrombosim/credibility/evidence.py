@@ -410,18 +410,14 @@ DYNAMIC_ONSET_TOLERANCE_MS = 0.5
 def _chain_vs_fem_contact(rows: list) -> float | None:
     """Rows of the press-fit sliding force (chain now vs the shipped FEM); the largest
     difference (signed), ``None`` if no contact reference is shipped."""
-    from thrombosim.case.casefile import load_case
-    from thrombosim.fem.options import FemSetup
-    from thrombosim.fem.reference import REFERENCE_DIR, chain_sliding_force
+    from thrombosim.fem.reference import REFERENCE_DIR, chain_sliding_force, read_folder
 
     worst = None
     for label in ("10mm", "30mm"):
         folder = f"contact-slide-{label}"
-        summary = _fem_reference(folder, "summary.json")
-        if summary is None:
+        if _fem_reference(folder, "summary.json") is None:
             continue
-        case = load_case(REFERENCE_DIR / folder / "case.toml")
-        setup = FemSetup.from_mapping(summary["setup"], path="summary.json setup")
+        case, setup, summary = read_folder(REFERENCE_DIR / folder)
         chain = chain_sliding_force(case, setup)["sliding_force_N"]
         fem = summary["max_pull_force_N"]
         d = (chain - fem) / fem

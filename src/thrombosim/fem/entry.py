@@ -222,18 +222,14 @@ def build_mesh(geometry: EntryGeometry, size: float) -> AxiMesh:
     AxiMesh
         Coordinates [m]; CAX8 connectivity; sets and contact faces.
     """
-    from thrombosim.engines import import_gmsh
+    from thrombosim.engines import gmsh_session
 
-    gmsh = import_gmsh("fem")
     g = geometry
     s = 1e3  # mesh in mm: gmsh's tolerances are absolute
     R, L, h = 0.5 * g.clot_diameter * s, g.clot_length * s, size * s
     rm, rc, t = 0.5 * g.mouth_diameter * s, 0.5 * g.lumen_diameter * s, g.wall * s
     zm, zl, ze = g.mouth_z * s, g.lip_z * s, (g.lip_z + g.lumen_length) * s
-    gmsh.initialize(interruptible=False)
-    try:
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.model.add("entry")
+    with gmsh_session("fem", "entry") as gmsh:
         geo = gmsh.model.geo
 
         def quad(pts, counts, centre=None):
@@ -288,8 +284,6 @@ def build_mesh(geometry: EntryGeometry, size: float) -> AxiMesh:
                 e = np.array([index[int(v)] for v in c]).reshape(-1, 8)
                 elements.append(e)
                 body += [which] * len(e)
-    finally:
-        gmsh.finalize()
     mesh = AxiMesh(nodes, np.vstack(elements), np.array(body))
     _orient(mesh)
     _sets(mesh, geometry)

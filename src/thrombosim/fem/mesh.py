@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from thrombosim.case.units import si_to
-from thrombosim.engines import import_gmsh
+from thrombosim.engines import gmsh_session
 from thrombosim.errors import ExternalToolError, SolverError
 
 log = logging.getLogger(__name__)
@@ -159,18 +159,13 @@ def build_mesh(geometry: MeshGeometry, size: float, artery_size: float | None = 
     TetMesh
         Coordinates in [m], elements in C3D10 order, sets named as in :class:`TetMesh`.
     """
-    gmsh = import_gmsh("fem")
     g = geometry
     scale = si_to(1.0, "mm")  # mesh in mm: gmsh's tolerances are absolute
     L, r, Lc = g.clot_length * scale, 0.5 * g.clot_diameter * scale, g.contact_length * scale
     h = size * scale
     ha = (artery_size or 2 * size) * scale
     eps = 1e-6 * max(L, 1.0)
-    gmsh.initialize(interruptible=False)
-    try:
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.option.setNumber("General.NumThreads", threads)
-        gmsh.model.add("thrombosim")
+    with gmsh_session("fem", "thrombosim", {"General.NumThreads": threads}) as gmsh:
         occ = gmsh.model.occ
         if eps < Lc < L - eps:
             vols = [occ.addCylinder(0, 0, 0, Lc, 0, 0, r),
@@ -242,8 +237,6 @@ def build_mesh(geometry: MeshGeometry, size: float, artery_size: float | None = 
             raise ExternalToolError("gmsh", f"meshing failed: {exc}") from None
         mesh = _collect(gmsh, clot_vols, tube, s_dist, s_prox, s_bond, s_art_inner,
                         s_art_ends, p_dist, p_prox)
-    finally:
-        gmsh.finalize()
     mesh.nodes /= scale
     log.info("meshed %d nodes, %d C3D10 elements (size %.3g mm)", mesh.n_nodes,
              mesh.n_elements, h)

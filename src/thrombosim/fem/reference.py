@@ -29,6 +29,45 @@ import numpy as np
 
 REFERENCE_DIR = Path(__file__).resolve().parent.parent / "data" / "fem_reference"
 
+#: The contact options of the chain compared with the FEM's press fit: friction over the
+#: wall the deformed clot covers, press fit relieved by the lateral contraction.
+CHAIN_CONTACT_OPTIONS = {"contact.capacity": "spatial", "contact.lateral_relief": True}
+
+
+def read_folder(folder: str | Path) -> tuple:
+    """The case, FEM options and summary of a FEM result folder.
+
+    Parameters
+    ----------
+    folder : str or Path
+        A folder of :func:`~thrombosim.fem.pipeline.run_fem` (``case.toml``,
+        ``summary.json``).
+
+    Returns
+    -------
+    tuple
+        (Case, FemSetup, summary dict).
+
+    Raises
+    ------
+    ParameterError
+        The folder lacks ``case.toml`` or ``summary.json``.
+    """
+    import json
+
+    import thrombosim
+    from thrombosim.errors import ParameterError
+    from thrombosim.fem.options import FemSetup
+
+    folder = Path(folder)
+    missing = [n for n in ("case.toml", "summary.json") if not (folder / n).is_file()]
+    if missing:
+        raise ParameterError("folder", str(folder), "a FEM result folder holding case.toml "
+                             "and summary.json", hint=f"missing: {', '.join(missing)}")
+    summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+    setup = FemSetup.from_mapping(summary["setup"], path="summary.json setup")
+    return thrombosim.load_case(folder / "case.toml"), setup, summary
+
 
 def paper_case(length: str = "10 mm", contact_length: str = "6 mm", pressure: str = "30 kPa"):
     """The paper's clot as a self-contained case (independent of the presets).
@@ -209,8 +248,7 @@ def chain_sliding_force(case, setup, spatial: bool = True, steps: int = 1000) ->
     from thrombosim.model.loads import loaded_area
 
     chain = like_for_like_contact_case(case, setup)
-    options = {"contact.capacity": "spatial", "contact.lateral_relief": True} if spatial \
-        else {}
+    options = dict(CHAIN_CONTACT_OPTIONS) if spatial else {}
     resistive = lame_resistive_force(chain)["resistive_force_N"]
     pressure = 2.0 * resistive / loaded_area(chain)
     r = simulate(with_overrides(chain, {
@@ -244,16 +282,10 @@ def contact_comparison(folder: Path) -> dict:
     dict
         The comparison.
     """
-    import json
-
-    import thrombosim
     from thrombosim.fem.compare import compare_run, write_comparison
-    from thrombosim.fem.options import FemSetup
 
+    case, setup, summary = read_folder(folder)
     comparison = compare_run(folder)
-    summary = json.loads((folder / "summary.json").read_text())
-    setup = FemSetup.from_mapping(summary["setup"], path="summary.json setup")
-    case = thrombosim.load_case(folder / "case.toml")
     chain = chain_sliding_force(case, setup)
     fem = summary["max_pull_force_N"]
     rel = (fem - chain["sliding_force_N"]) / chain["sliding_force_N"]
@@ -418,8 +450,7 @@ def dynamic_chain_case(case, setup, method: str, time_step: str = "0.1 ms"):
     from thrombosim.fem.case_model import like_for_like_contact_case
 
     chain = with_overrides(like_for_like_contact_case(case, setup), {
-        "contact.capacity": "spatial", "contact.lateral_relief": True,
-        "solver.method": method, "solver.time_step": time_step})
+        **CHAIN_CONTACT_OPTIONS, "solver.method": method, "solver.time_step": time_step})
     return replace(chain, name=f"{case.name}-dynamic-{method}")
 
 
@@ -557,13 +588,8 @@ def dynamic_comparison_again(folder: Path) -> dict:
     import csv
     import json
 
-    import thrombosim
-    from thrombosim.fem.options import FemSetup
-
     folder = Path(folder)
-    summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
-    setup = FemSetup.from_mapping(summary["setup"], path="summary.json setup")
-    case = thrombosim.load_case(folder / "case.toml")
+    case, setup, _ = read_folder(folder)
     with open(folder / "time_history.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     col = {k: np.array([float(r[k]) for r in rows]) for k in
@@ -629,15 +655,9 @@ def chain_slide_times(folder: str = "dynamic-slide-10mm", method: str = "explici
     dict
         :func:`slide_measures` of :func:`dynamic_chain_case` of the folder's case.
     """
-    import json
-
     import thrombosim
-    from thrombosim.fem.options import FemSetup
 
-    path = REFERENCE_DIR / folder
-    summary = json.loads((path / "summary.json").read_text(encoding="utf-8"))
-    setup = FemSetup.from_mapping(summary["setup"], path="summary.json setup")
-    case = thrombosim.load_case(path / "case.toml")
+    case, setup, _ = read_folder(REFERENCE_DIR / folder)
     return slide_measures(*_chain_faces(thrombosim.simulate(
         dynamic_chain_case(case, setup, method))))
 
@@ -759,7 +779,8 @@ def main(argv: list[str] | None = None) -> int:
     command = recorded_command("thrombosim.fem.reference",
                                argv if argv is not None else sys.argv[1:])
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    if not args.compare_only:  # a comparison redone writes only into its folder
+        out.mkdir(parents=True, exist_ok=True)
     if args.what == "dynamic-slide":
         folder = out / f"dynamic-slide-{args.length.replace(' ', '')}"
         if args.compare_only:  # the folder and its COMMAND stay; the comparison is redone
@@ -795,4 +816,10 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    from thrombosim.errors import ThrombosimError
+
+    try:
+        sys.exit(main())
+    except ThrombosimError as exc:  # a named input error: one line, exit code 2
+        print(f"python -m thrombosim.fem.reference: error: {exc}", file=sys.stderr)
+        sys.exit(2)

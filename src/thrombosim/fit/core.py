@@ -14,7 +14,8 @@ half the sum of their squares.
 
 Uncertainty: with J the Jacobian of the weighted residuals at the solution, J_k its rows of
 series k and A = J^T J, the covariance of the estimates is
-``A^-1 (sum_k s_k^2 J_k^T J_k) A^-1``, where ``s_k^2 = sum(r_k^2) m / (n_k (m - n))`` is the
+``A^-1 (sum_k s_k^2 J_k^T J_k) A^-1`` (the sandwich of Huber 1967 and White 1980,
+:func:`series_covariance`), where ``s_k^2 = sum(r_k^2) m / (n_k (m - n))`` is the
 residual variance of series k (m points, n free fields); each series thus carries the
 scatter it shows, whatever weight it was given. With one series this is ``s^2 A^-1``,
 ``s^2 = sum(r^2) / (m - n)``. The intervals are ``value +- t(m - n) sigma``. An optional
@@ -428,6 +429,53 @@ def _solve(problem: Problem, z0: np.ndarray, data: list[np.ndarray] | None,
                          max_nfev=max_evaluations, xtol=1e-10, ftol=1e-10, gtol=1e-10)
 
 
+def series_covariance(jac: np.ndarray, residuals: np.ndarray, sizes, free: int
+                      ) -> tuple[np.ndarray, bool]:
+    """Covariance of least-squares estimates with one residual variance per series.
+
+    The sandwich ``A^-1 (sum_k s_k^2 J_k^T J_k) A^-1`` (Huber 1967, Proc. Fifth Berkeley
+    Symp. 1:221; White 1980, Econometrica 48:817) with A = J^T J and the variance of series
+    k estimated from its own residuals, ``s_k^2 = sum(r_k^2) m / (n_k (m - free))``: a
+    series keeps the scatter it shows whatever weight it was given. With one series it is
+    ``s^2 A^-1``.
+
+    Parameters
+    ----------
+    jac : ndarray (m, p)
+        Jacobian of the weighted residuals [residual per unit of each parameter].
+    residuals : ndarray (m,)
+        Weighted residuals at the solution [-], the series one after the other.
+    sizes : sequence of int
+        Points of each series (summing to m).
+    free : int
+        Number of fitted parameters (the degrees of freedom are m - free).
+
+    Returns
+    -------
+    cov : ndarray (p, p)
+        Covariance [units of the parameters squared].
+    singular : bool
+        J^T J was singular (its pseudo-inverse used: the fields are not determined one by
+        one).
+    """
+    jac = np.asarray(jac, dtype=float)
+    residuals = np.asarray(residuals, dtype=float)
+    m = jac.shape[0]
+    dof = m - free
+    info = jac.T @ jac
+    singular = False
+    try:  # a near-singular J^T J gives huge variances: honest for correlated fields
+        inv = np.linalg.inv(info)
+    except np.linalg.LinAlgError:  # singular: the correlations of its pseudo-inverse
+        inv = np.linalg.pinv(info)
+        singular = True
+    meat = np.zeros_like(info)
+    for rows in np.split(np.arange(m), np.cumsum(sizes)[:-1]):
+        s2_k = float(np.sum(residuals[rows] ** 2)) * m / (rows.size * dof)
+        meat += s2_k * (jac[rows].T @ jac[rows])
+    return inv @ meat @ inv, singular
+
+
 def fit(case: Case, keys: list[str], series: list[Series | SpecimenCurve],
         specimen: tuple[float, float] | None = None, confidence: float = 0.95,
         bootstrap: int = 0, seed: int = 0, max_evaluations: int = 200) -> FitResult:
@@ -473,19 +521,9 @@ def fit(case: Case, keys: list[str], series: list[Series | SpecimenCurve],
     cov = np.full((n, n), np.nan)
     singular = False
     if keep.size:
-        jv = jac[:, keep] / typical[keep]
-        info = jv.T @ jv
-        try:  # a near-singular J^T J gives huge variances: honest for correlated fields
-            inv = np.linalg.inv(info)
-        except np.linalg.LinAlgError:  # singular: the correlations of its pseudo-inverse
-            inv = np.linalg.pinv(info)
-            singular = True
-        # each series with its own residual variance s_k^2 (one series: s^2 inv)
-        meat = np.zeros_like(info)
-        for rows in np.split(np.arange(m), np.cumsum(problem.sizes)[:-1]):
-            s2_k = float(np.sum(res.fun[rows] ** 2)) * m / (rows.size * dof)
-            meat += s2_k * (jv[rows].T @ jv[rows])
-        cov[np.ix_(keep, keep)] = inv @ meat @ inv
+        sub, singular = series_covariance(jac[:, keep] / typical[keep], res.fun,
+                                          problem.sizes, n)
+        cov[np.ix_(keep, keep)] = sub
     std = np.sqrt(np.abs(np.diag(cov)))
     tq = float(stats.t.ppf(0.5 * (1 + confidence), dof))
     with np.errstate(invalid="ignore", divide="ignore"):
