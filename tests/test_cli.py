@@ -107,3 +107,24 @@ def test_console_script_runs():
     res = subprocess.run([sys.executable, "-m", "thrombosim.cli", "presets"],
                          capture_output=True, text=True, check=False)
     assert res.returncode == 0 and "paper-10mm" in res.stdout
+
+
+def test_command_exit_keeps_its_code_and_its_whole_output(tmp_path):
+    """The command leaves without the interpreter's teardown: its exit code and all it
+    printed and wrote are still there."""
+    listed = subprocess.run([sys.executable, "-m", "thrombosim", "presets"],
+                            capture_output=True, text=True, check=False)
+    assert listed.returncode == 0
+    assert listed.stdout == subprocess.run(
+        [sys.executable, "-c", "import sys; from thrombosim.cli import main; "
+         "sys.exit(main(['presets']))"], capture_output=True, text=True).stdout
+    bad = subprocess.run([sys.executable, "-m", "thrombosim", "run", "--preset", "nope"],
+                         capture_output=True, text=True, check=False)
+    assert bad.returncode == 2 and "nope" in bad.stderr
+    out = tmp_path / "run"
+    done = subprocess.run([sys.executable, "-m", "thrombosim", "run", "--preset",
+                           "paper-10mm", "-o", str(out)], capture_output=True, text=True,
+                          check=False)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["case"] == "paper-10mm"

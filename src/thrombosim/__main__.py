@@ -1,7 +1,5 @@
 """``python -m thrombosim``: the same as the ``thrombosim`` command."""
 
-import sys
+from thrombosim.cli import run
 
-from thrombosim.cli import main
-
-sys.exit(main())
+run()

@@ -138,8 +138,7 @@ def batch_supported(case: Case) -> bool:
 
 def _initial_acc() -> np.ndarray:
     acc = np.zeros(ex.OBS_SIZE)
-    for j in (ex.OBS_SLIP_ROW, ex.OBS_STRESS_ROW, ex.OBS_STRAIN_ROW, ex.OBS_FRAG_ROW,
-              ex.OBS_CLEAR_ROW, ex.OBS_LAST_ROW):
+    for j in (ex.OBS_SLIP_ROW, ex.OBS_FRAG_ROW, ex.OBS_CLEAR_ROW, ex.OBS_LAST_ROW):
         acc[j] = -1.0
     for j in (ex.OBS_VM_MAX, ex.OBS_STRAIN_MAX, ex.OBS_ELONG_MAX, ex.OBS_LOAD_MAX):
         acc[j] = -math.inf
@@ -205,7 +204,7 @@ def _pack(prepared: Sequence[_Prepared]) -> Packed:
     with np.errstate(divide="ignore"):
         inv_m = 1.0 / cat(lambda m: m.face_mass)
         inv_mp = 1.0 / cat(lambda m: m.face_mass_psi)
-    v0 = cat(lambda m: ex.initial_face_state(m).v)
+    v0 = cat(ex.initial_velocity)
     centre = np.concatenate([p.model.slice_position for p in prepared])
     return Packed(
         offsets(nf), offsets(ns), offsets(npf), cat(lambda m: m.face_mass),
@@ -242,9 +241,7 @@ def _summary(p: _Prepared, acc: np.ndarray, code: int, t_end: float, rows: int) 
         status = Status.EXTRACTED
     if code == LEFT_DOMAIN:
         status = Status.EXTRACTED
-    rest = np.zeros(model.n_faces)
-    res_static = float(np.sum(model.capacity(rest, static=True)))
-    res_kinetic = float(np.sum(model.capacity(rest, static=False)))
+    res_static, res_kinetic = model.resistive_forces
     peak = float(acc[ex.OBS_VM_MAX])
     limit = float(case.failure.stress_limit)
     safety = limit / peak if peak > 0 else math.inf

@@ -270,6 +270,27 @@ def _save_traceback(exc: BaseException) -> str:
     return path
 
 
+def run() -> None:
+    """The ``thrombosim`` command: :func:`main`, then the process ends at once.
+
+    Every result is written and closed by then; the exit handlers run, the output is
+    flushed, and the interpreter is left without freeing the objects of the engines it
+    imported one by one (numba, xarray, dask, pint: 0.3 to 0.4 s of every command, more
+    than a small sweep computes).
+    """
+    import atexit
+
+    code = main()
+    atexit._run_exitfuncs()  # what the interpreter's exit would run first
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe (| head) or a closed stream
+            pass
+    os._exit(code)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``thrombosim`` command; returns the exit code.
 
@@ -306,4 +327,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run()

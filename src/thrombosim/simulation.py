@@ -450,9 +450,7 @@ def make_summary(result: SimulationResult) -> dict:
     f, out, model, case = result.fields, result.output, result.model, result.case
     vm = f["von_mises_stress"]
     i_t, i_s = np.unravel_index(int(np.argmax(vm)), vm.shape) if vm.size else (0, 0)
-    rest = np.zeros(model.n_faces)
-    res_static = float(np.sum(model.capacity(rest, static=True)))
-    res_kinetic = float(np.sum(model.capacity(rest, static=False)))
+    res_static, res_kinetic = model.resistive_forces
     # the clot slides once its distal face has moved 1e-4 of a slice (the implicit solvers'
     # penalty stick lets a held face move elastically by ~1e-6 of a slice)
     moving = np.flatnonzero(out.u[:, -1] > 1e-4 * model.slice_length) \

@@ -158,3 +158,30 @@ def test_dask_local_cluster_gives_the_same_dataset(tmp_path, serial):
         rep = engine.run_spec(slip_grid(), tmp_path / "dask", scheduler=cluster.scheduler_address,
                               block_cases=4)
     xr.testing.assert_identical(rep.dataset, serial.dataset)
+
+
+def _pandas_table(ds) -> str:
+    """The table pandas writes of the dataset (the reference of results.csv)."""
+    return ds.drop_attrs().to_dataframe().reset_index().to_csv(index=False,
+                                                               float_format="%.12g")
+
+
+def test_csv_is_the_table_pandas_writes(tmp_path, serial):
+    ds = serial.dataset.copy(deep=True)
+    assert (serial.output / store.CSV_NAME).read_text() == _pandas_table(ds)
+    # empty cells for NaN (in the last column too), inf written out
+    ds["max_strain"].values[0, 0] = np.inf
+    ds["max_strain"].values[0, 1] = -np.inf
+    ds["slip_onset_force_N"].values[:, -1] = np.nan
+    assert np.isnan(ds["extraction_time_s"].values).any()
+    store.write_csv(ds, tmp_path / "grid.csv")
+    assert (tmp_path / "grid.csv").read_text() == _pandas_table(ds)
+
+
+def test_csv_of_a_sample_sweep(tmp_path):
+    spec = build_spec(preset="paper-10mm-slip", overrides=FIXED, samples=7, seed=2,
+                      sample={"suction.pressure": "uniform(0.5 kPa, 4 kPa)"})
+    rep = engine.run_spec(spec, tmp_path / "mc", workers=1)
+    text = (rep.output / store.CSV_NAME).read_text()
+    assert text == _pandas_table(rep.dataset)
+    assert text.splitlines()[0].startswith("sample,suction.pressure,outcome,")

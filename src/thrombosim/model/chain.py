@@ -168,7 +168,15 @@ class ChainModel:
     @property
     def relaxation_time(self) -> np.ndarray:
         """Relaxation time tau of each slice's Maxwell branch [s] (0: elastic law)."""
-        return np.array([self.laws[j].p2 for j in self.law_index])
+        return np.array([law.p2 for law in self.laws])[self.law_index]
+
+    @cached_property
+    def resistive_forces(self) -> tuple[float, float]:
+        """Static and kinetic friction capacity of the clot at rest, summed over its faces
+        [N] (the force that starts it sliding, and the one that keeps it sliding)."""
+        rest = np.zeros(self.n_faces)
+        return (float(np.sum(self.capacity(rest, static=True))),
+                float(np.sum(self.capacity(rest, static=False))))
 
     @property
     def viscoelastic(self) -> bool:

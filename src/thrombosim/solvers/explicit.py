@@ -321,6 +321,24 @@ def _face_velocity(ax, cf, m, mp, mk, inv_mk, inv_mp, v, vpsi, slip, cap, dt, to
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
+def _plain_face(ax, m, inv_m, v, stuck, ov, q_s, q_k, dt, inv_dt):  # pragma: no cover
+    """:func:`_face_velocity` with the capacity of :func:`_capacity` in the plain case
+    (axial only, no slip weakening, the interval at rest shifted by u, no relief, no
+    lumen), written out: ``ov`` the overlap of the face's interval with the contact zone
+    [m], friction per length ``q_s`` stuck and ``q_k`` sliding [N/m]. Returns
+    (v, stuck, fx). The branches of the general functions block the compiler: 2.5x the
+    time of this for the paper's clot."""
+    cap = (q_s if stuck else q_k) * ov if ov > 0.0 else 0.0
+    fx = 0.0
+    if cap > 0.0:
+        fxs = -(m * v * inv_dt + ax)
+        if abs(fxs) <= cap:
+            return 0.0, True, fxs
+        fx = cap if fxs > 0 else -cap
+    return (m * v + dt * (ax + fx)) * inv_m, False, fx
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _first_touching(u, fx, fp, stuck, lo, lc, first, n_free,
                     spatial):  # pragma: no cover - compiled
     """The first face of the wall pass for the step that starts now.
@@ -357,9 +375,9 @@ def _first_touching(u, fx, fp, stuck, lo, lc, first, n_free,
 OBS_VM_MAX, OBS_VM_ROW, OBS_VM_SLICE = 0, 1, 2
 OBS_STRAIN_MAX, OBS_ELONG_MAX, OBS_LOAD_MAX = 3, 4, 5
 OBS_SLIP_ROW, OBS_SLIP_LOAD = 6, 7
-OBS_STRESS_ROW, OBS_STRAIN_ROW, OBS_FRAG_ROW, OBS_FRAG_SLICE = 8, 9, 10, 11
-OBS_CLEAR_ROW, OBS_BAD, OBS_LAST_ROW = 12, 13, 14
-OBS_SIZE = 15
+OBS_FRAG_ROW, OBS_FRAG_SLICE = 8, 9
+OBS_CLEAR_ROW, OBS_BAD, OBS_LAST_ROW = 10, 11, 12
+OBS_SIZE = 13
 
 #: The stress and outcome parameters of the reductions: output step [s], every-th row
 #: observed (with the last), the clot's section [m^2], diameter [m], radius [m] and Poisson
@@ -463,6 +481,7 @@ def _explicit_steps(st, ch, wall, load, circ, out, obs, frac, t0, dt, n_sub, n_o
             torsion = True
     acc = obs.acc
     inv_dt = 1.0 / dt
+    fresh = False  # the slice forces in ``force`` are those of the current state
     # the wall pass written out for the common case (below)
     fast = plain and not torsion and not weakening and not entry
     # with observe_first, a first pass (io = io0 - 1) integrates nothing and folds in row io0
@@ -496,9 +515,11 @@ def _explicit_steps(st, ch, wall, load, circ, out, obs, frac, t0, dt, n_sub, n_o
                 f_load = load.area * pv
             if not entry:  # with the catheter, faces off the artery may touch the lumen
                 first = _first_touching(u, fx, fp, stuck, lo, lc, first, n_free, spatial)
-            _spring_forces(force, u, v, ch, kind)
-            if visco:
-                _maxwell_forces(force, ch, q)
+            if not fresh:  # else the observer computed them from this state
+                _spring_forces(force, u, v, ch, kind)
+                if visco:
+                    _maxwell_forces(force, ch, q)
+            fresh = False
             if torsion:
                 for i in range(n):
                     shear[i] = (ch.k_psi[i] * (psi[i] - psi[i + 1])
@@ -545,6 +566,11 @@ def _explicit_steps(st, ch, wall, load, circ, out, obs, frac, t0, dt, n_sub, n_o
                 fp[0] = shear[0] - load.ratio * f_load
                 v[0] = 0.0
                 vpsi[0] = 0.0
+            elif fast and not circ.on:  # face 0 as the faces of the plain wall pass
+                ov = min(hi[0] + u[0], lc) - max(lo[0] + u[0], 0.0)
+                v[0], stuck[0], fx[0] = _plain_face(f_load - force[0], mass[0], inv_m[0],
+                                                    v[0], stuck[0], ov, q_s, q_k, dt, inv_dt)
+                fp[0] = 0.0
             else:
                 v0, vp0 = v[0], vpsi[0]
                 cap = _capacity(lo[0], hi[0], lc, u[0], u[0], u[1], length, slip[0],
@@ -577,29 +603,12 @@ def _explicit_steps(st, ch, wall, load, circ, out, obs, frac, t0, dt, n_sub, n_o
                 vpsi[k] = 0.0
                 fx[k] = force[k] - force[k - 1]
                 fp[k] = shear[k] - shear[k - 1]
-            if fast:
-                # the common case written out (2.5x less time than through _capacity and
-                # _face_velocity, whose stores and branches for torsion, slip weakening,
-                # the deformed interval and the lumen block the compiler): axial only,
-                # friction per length q_s stuck / q_k sliding, the interval at rest shifted
-                # by u, no lumen; the operations of those two functions in that case
+            if fast:  # the common case: _plain_face
                 for k in range(first, n_free):
-                    ax = force[k - 1] - force[k]
                     ov = min(hi[k] + u[k], lc) - max(lo[k] + u[k], 0.0)
-                    cap = (q_s if stuck[k] else q_k) * ov if ov > 0.0 else 0.0
-                    fxk = 0.0
-                    if cap > 0.0:
-                        fxs = -(mass[k] * v[k] * inv_dt + ax)
-                        if abs(fxs) <= cap:
-                            v[k] = 0.0
-                            stuck[k] = True
-                            fx[k] = fxs
-                            fp[k] = 0.0
-                            continue
-                        fxk = cap if fxs > 0 else -cap
-                    v[k] = (mass[k] * v[k] + dt * (ax + fxk)) * inv_m[k]
-                    stuck[k] = False
-                    fx[k] = fxk
+                    v[k], stuck[k], fx[k] = _plain_face(force[k - 1] - force[k], mass[k],
+                                                        inv_m[k], v[k], stuck[k], ov, q_s,
+                                                        q_k, dt, inv_dt)
                     fp[k] = 0.0
             for k in range(first, n_free if not fast else first):
                 ax = force[k - 1] - force[k]
@@ -669,6 +678,7 @@ def _explicit_steps(st, ch, wall, load, circ, out, obs, frac, t0, dt, n_sub, n_o
             _spring_forces(force, u, v, ch, kind)
             if visco:
                 _maxwell_forces(force, ch, q)
+            fresh = True  # the next sub-step starts from this state: its forces are these
             pv, seg_o = _profile_value(r * obs.dt_out, load.p_t, load.p_v, seg_o)
             f_load = load.area * pv
             elong = u[0] - u[n]
@@ -677,38 +687,52 @@ def _explicit_steps(st, ch, wall, load, circ, out, obs, frac, t0, dt, n_sub, n_o
             if f_load > acc[OBS_LOAD_MAX]:
                 acc[OBS_LOAD_MAX] = f_load
             frag_now = acc[OBS_FRAG_ROW] < 0.0
+            # the row's reductions in locals, folded into acc once per row (a store into
+            # acc per slice makes the compiler reload the state after it: 1.5x the time)
+            lateral = obs.p_contact > 0.0
+            vm_row = -math.inf
+            vm_slice = -1
+            strain_row = -math.inf
+            frag_slice = -1
+            total = 0.0
             for i in range(n):
                 strain = (u[i] - u[i + 1]) / ch.length
-                torque = 0.0  # without torsion the twist and its rate stay 0
-                if torsion:
-                    torque = (ch.k_psi[i] * (psi[i] - psi[i + 1])
-                              + ch.c_psi[i] * (vpsi[i] - vpsi[i + 1])) * obs.radius
-                sy = 0.0
-                if obs.p_contact > 0.0:
-                    sy = -obs.p_contact * contact_fraction(obs.centre[i], ch.length,
-                                                           0.5 * (u[i] + u[i + 1]), lc)
-                s1, s2 = stress_state(force[i], torque, strain, sy, obs.area, obs.diameter,
-                                      obs.nu, obs.incompressible)[5:]
+                if torsion or lateral:
+                    torque = 0.0
+                    if torsion:
+                        torque = (ch.k_psi[i] * (psi[i] - psi[i + 1])
+                                  + ch.c_psi[i] * (vpsi[i] - vpsi[i + 1])) * obs.radius
+                    sy = 0.0
+                    if lateral:
+                        sy = -obs.p_contact * contact_fraction(obs.centre[i], ch.length,
+                                                               0.5 * (u[i] + u[i + 1]), lc)
+                    s1, s2 = stress_state(force[i], torque, strain, sy, obs.area,
+                                          obs.diameter, obs.nu, obs.incompressible)[5:]
+                else:  # tension alone: the same formulas, the compiler folds the zeros
+                    s1, s2 = stress_state(force[i], 0.0, strain, 0.0, obs.area, obs.diameter,
+                                          obs.nu, obs.incompressible)[5:]
                 vm = _von_mises(s1, s2)
                 # every face state enters some slice's stress: a NaN or infinite state
-                # makes it non-finite (counted; the run is then refused)
-                if not vm < math.inf:
-                    acc[OBS_BAD] += 1.0
-                if vm > acc[OBS_VM_MAX]:
-                    acc[OBS_VM_MAX] = vm
-                    acc[OBS_VM_ROW] = r
-                    acc[OBS_VM_SLICE] = i
-                if strain > acc[OBS_STRAIN_MAX]:
-                    acc[OBS_STRAIN_MAX] = strain
-                hit_s = vm >= obs.stress_limit
-                hit_e = strain >= obs.strain_limit
-                if hit_s and acc[OBS_STRESS_ROW] < 0.0:
-                    acc[OBS_STRESS_ROW] = r
-                if hit_e and acc[OBS_STRAIN_ROW] < 0.0:
-                    acc[OBS_STRAIN_ROW] = r
-                if frag_now and (hit_s or hit_e) and acc[OBS_FRAG_ROW] < 0.0:
-                    acc[OBS_FRAG_ROW] = r
-                    acc[OBS_FRAG_SLICE] = i
+                # makes the row's sum non-finite (counted; the run is then refused)
+                total += vm
+                if vm > vm_row:
+                    vm_row = vm
+                    vm_slice = i
+                if strain > strain_row:
+                    strain_row = strain
+                if frag_slice < 0 and (vm >= obs.stress_limit or strain >= obs.strain_limit):
+                    frag_slice = i
+            if not total < math.inf:
+                acc[OBS_BAD] += 1.0
+            if vm_row > acc[OBS_VM_MAX]:
+                acc[OBS_VM_MAX] = vm_row
+                acc[OBS_VM_ROW] = r
+                acc[OBS_VM_SLICE] = vm_slice
+            if strain_row > acc[OBS_STRAIN_MAX]:
+                acc[OBS_STRAIN_MAX] = strain_row
+            if frag_now and frag_slice >= 0:
+                acc[OBS_FRAG_ROW] = r
+                acc[OBS_FRAG_SLICE] = frag_slice
             if obs.can_slide:
                 if acc[OBS_SLIP_ROW] < 0.0 and u[n] > obs.slip_u:
                     acc[OBS_SLIP_ROW] = r
@@ -736,10 +760,16 @@ NO_OBSERVER = Observer(False, 1.0, 1, 1.0, 1.0, 1.0, 0.0, False, 0.0, np.zeros(1
 def initial_face_state(model: ChainModel) -> FaceState:
     """The face states at t = 0: at rest, or the initial velocity (held faces at rest)."""
     nf = model.n_faces
-    v = np.full(nf, model.initial_velocity)
+    return FaceState(np.zeros(nf), initial_velocity(model), np.zeros(nf), np.zeros(nf),
+                     np.zeros(nf, dtype=np.bool_), np.zeros(nf), np.zeros(nf), np.zeros(nf),
+                     np.zeros(nf))
+
+
+def initial_velocity(model: ChainModel) -> np.ndarray:
+    """The face velocities at t = 0 [m/s]: the clot's initial velocity, held faces at rest."""
+    v = np.full(model.n_faces, model.initial_velocity)
     v[model.fixed] = 0.0
-    return FaceState(np.zeros(nf), v, np.zeros(nf), np.zeros(nf), np.zeros(nf, dtype=np.bool_),
-                     np.zeros(nf), np.zeros(nf), np.zeros(nf), np.zeros(nf))
+    return v
 
 
 def divergence_bound(model: ChainModel) -> float:

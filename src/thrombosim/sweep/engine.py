@@ -479,9 +479,12 @@ def run_spec(spec: SweepSpec, output: str | Path, *, workers: int | None = None,
         raise ParameterError("--workers", workers, "a whole number >= 1")
     continuing = prepare_output(spec, output, base_toml, overwrite=overwrite, resume=resume,
                                 inputs=inputs)
-    from thrombosim.engines import import_optional
+    import importlib.util
 
-    import_optional("zarr", "sweep", "the sweep store")
+    if importlib.util.find_spec("zarr") is None:  # said before computing; imported later,
+        from thrombosim.engines import import_optional  # while the workers compute
+
+        import_optional("zarr", "sweep", "the sweep store")
     if continuing:
         group = store.open_group(output)
         chunks = store.chunk_shape(group)
@@ -525,11 +528,14 @@ def run_spec(spec: SweepSpec, output: str | Path, *, workers: int | None = None,
         if results is not None:
             results.close()
         raise
+    writer = None
     try:
+        writer = store.BlockWriter(output)
+        store.load_writers()  # while a pool or a cluster computes the first blocks
         for j, (outcome, rows, failed) in results:
             idx = flat.pop(j)
             store.append_failures(output, [(idx[i], msg) for i, msg in failed])
-            store.write_block(group, all_blocks[j], outcome, rows)
+            writer.write(all_blocks[j], outcome, rows)
             report.n_computed += len(idx)
             if progress is not None:
                 progress(len(idx))
@@ -537,6 +543,8 @@ def run_spec(spec: SweepSpec, output: str | Path, *, workers: int | None = None,
                 on_block(idx)
     finally:
         results.close()
+        if writer is not None:
+            writer.close()
         if client is not None and isinstance(scheduler, str):
             client.close()
         report.wall_time_s = time.perf_counter() - t0
