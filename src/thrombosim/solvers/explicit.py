@@ -604,11 +604,24 @@ def _explicit_steps(st, ch, wall, load, circ, out, obs, frac, t0, dt, n_sub, n_o
                 fx[k] = force[k] - force[k - 1]
                 fp[k] = shear[k] - shear[k - 1]
             if fast:  # the common case: _plain_face
+                # (_plain_face written out: through the function the loop takes 5 % more)
                 for k in range(first, n_free):
+                    ax = force[k - 1] - force[k]
                     ov = min(hi[k] + u[k], lc) - max(lo[k] + u[k], 0.0)
-                    v[k], stuck[k], fx[k] = _plain_face(force[k - 1] - force[k], mass[k],
-                                                        inv_m[k], v[k], stuck[k], ov, q_s,
-                                                        q_k, dt, inv_dt)
+                    cap = (q_s if stuck[k] else q_k) * ov if ov > 0.0 else 0.0
+                    fxk = 0.0
+                    if cap > 0.0:
+                        fxs = -(mass[k] * v[k] * inv_dt + ax)
+                        if abs(fxs) <= cap:
+                            v[k] = 0.0
+                            stuck[k] = True
+                            fx[k] = fxs
+                            fp[k] = 0.0
+                            continue
+                        fxk = cap if fxs > 0 else -cap
+                    v[k] = (mass[k] * v[k] + dt * (ax + fxk)) * inv_m[k]
+                    stuck[k] = False
+                    fx[k] = fxk
                     fp[k] = 0.0
             for k in range(first, n_free if not fast else first):
                 ax = force[k - 1] - force[k]
