@@ -123,3 +123,28 @@ def test_batch_agrees_with_simulate_on_random_variants():
         _assert_same(batch, thrombosim.simulate(case).summary)
         outcomes.add((batch["extracted"], batch["fragmentation"]))
     assert len(outcomes) >= 2  # the variants do not all end alike
+
+
+def test_a_non_finite_state_is_refused_not_summarised():
+    """A NaN in the state of faces other than the loaded one (which the divergence check
+    watches) is caught by the observer's row sum and the summary is refused."""
+    import numpy as np
+
+    from thrombosim import batch
+    from thrombosim.errors import SolverError
+    from thrombosim.solvers import explicit as ex
+
+    prepared = batch._prepare(thrombosim.load_case("paper-10mm"))
+    pk = batch._pack([prepared])
+    n = prepared.model.n_slices
+    assert n >= 4 and prepared.n_sub <= 2  # NaN reaches at most two faces per output step
+    pk.p0[n - 1] = np.nan  # the distal slice's spring: faces n - 1 and n become NaN
+    pk.ints[0, batch.I_NOUT] = 1  # one output step: face 0 stays finite
+    acc = np.tile(batch._INITIAL_ACC, (1, 1))
+    code, t_end, rows = np.zeros(1, np.int64), np.zeros(1), np.zeros(1, np.int64)
+    batch._integrate_serial(pk, batch._NO_ROWS, acc, code, t_end, rows)
+    assert code[0] == 0 and rows[0] == 1  # ran to its end: not seen as a divergence
+    assert acc[0, ex.OBS_BAD] > 0
+    assert math.isfinite(acc[0, ex.OBS_VM_MAX])  # the finite slices' stresses only
+    with pytest.raises(SolverError, match="NaN or infinite"):
+        batch._summary(prepared, acc[0], int(code[0]), float(t_end[0]), int(rows[0]))

@@ -24,13 +24,26 @@ REFERENCE_HELIX = dict(inner_diameter=2e-3, rib_height=0.3e-3, pitch=5e-3, rib_w
 TINY_TIP = ["--rib-length", "3 mm", "--outlet-length", "1 mm", "--cells-around", "16"]
 
 
+def have_gmsh() -> bool:
+    """The gmsh wheel imports (it needs the GL/X libraries: OSError without them)."""
+    try:
+        import gmsh  # noqa: F401
+    except (ImportError, OSError):
+        return False
+    return True
+
+
+#: skip a test where gmsh cannot be imported
+needs_gmsh = pytest.mark.skipif(not have_gmsh(), reason="needs gmsh")
+
+
 def have_engines() -> bool:
     try:
         import foamlib  # noqa: F401
-        import gmsh  # noqa: F401
     except ImportError:
         return False
-    return all(shutil.which(t) for t in ("gmshToFoam", "simpleFoam", "postProcess"))
+    return have_gmsh() and all(shutil.which(t) for t in ("gmshToFoam", "simpleFoam",
+                                                         "postProcess"))
 
 
 needs_engines = pytest.mark.skipif(not have_engines(), reason="needs gmsh, foamlib and OpenFOAM")

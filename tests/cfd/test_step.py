@@ -14,19 +14,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cfd_common import needs_gmsh
 
 from thrombosim.helix import helix_preset
 
-
-def _have_gmsh() -> bool:
-    try:
-        import gmsh  # noqa: F401
-    except (ImportError, OSError):
-        return False
-    return True
-
-
-pytestmark = pytest.mark.skipif(not _have_gmsh(), reason="needs gmsh")
+pytestmark = needs_gmsh
 
 
 @pytest.fixture

@@ -12,21 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cfd_common import have_gmsh, needs_gmsh
 
 from thrombosim.cfd.stl import PrintOptions, SurfaceError, check_closed_surface
 from thrombosim.errors import ParameterError
 from thrombosim.helix import helix_preset
-
-
-def _have_gmsh() -> bool:
-    try:
-        import gmsh  # noqa: F401
-    except (ImportError, OSError):
-        return False
-    return True
-
-
-needs_gmsh = pytest.mark.skipif(not _have_gmsh(), reason="needs gmsh")
 
 
 # ------------------------------------------------------------------ independent readers
@@ -107,7 +97,7 @@ def test_straight_tube_is_closed_and_has_the_tube_volume(tmp_path, cli_main):
 @pytest.fixture(scope="module")
 def helix3_surface():
     """helix-3 (0.25 mm rib, 5 mm pitch) over 12 mm: 10 mm ribbed, 2 mm plain."""
-    if not _have_gmsh():
+    if not have_gmsh():
         pytest.skip("needs gmsh")
     from thrombosim.cfd.stl import tip_surface
 

@@ -604,7 +604,7 @@ def _explicit_steps(st, ch, wall, load, circ, out, obs, frac, t0, dt, n_sub, n_o
                 fx[k] = force[k] - force[k - 1]
                 fp[k] = shear[k] - shear[k - 1]
             if fast:  # the common case: _plain_face
-                # (_plain_face written out: through the function the loop takes 5 % more)
+                # (_plain_face written out: through the function stored runs took 2-5 % more)
                 for k in range(first, n_free):
                     ax = force[k - 1] - force[k]
                     ov = min(hi[k] + u[k], lc) - max(lo[k] + u[k], 0.0)
@@ -701,7 +701,8 @@ def _explicit_steps(st, ch, wall, load, circ, out, obs, frac, t0, dt, n_sub, n_o
                 acc[OBS_LOAD_MAX] = f_load
             frag_now = acc[OBS_FRAG_ROW] < 0.0
             # the row's reductions in locals, folded into acc once per row (a store into
-            # acc per slice makes the compiler reload the state after it: 1.5x the time)
+            # acc per slice makes the compiler reload the state after it: the batch kernel
+            # took 9 % more on the paper grid)
             lateral = obs.p_contact > 0.0
             vm_row = -math.inf
             vm_slice = -1

@@ -481,8 +481,9 @@ def run_spec(spec: SweepSpec, output: str | Path, *, workers: int | None = None,
                                 inputs=inputs)
     import importlib.util
 
-    if importlib.util.find_spec("zarr") is None:  # said before computing; imported later,
-        from thrombosim.engines import import_optional  # while the workers compute
+    # zarr is imported once the workers compute; that it is missing is said now
+    if importlib.util.find_spec("zarr") is None:
+        from thrombosim.engines import import_optional
 
         import_optional("zarr", "sweep", "the sweep store")
     if continuing:

@@ -186,34 +186,14 @@ def chunk_shape(group) -> tuple[int, ...]:
     return tuple(group["outcome"].chunks)
 
 
-def write_block(group, block: tuple[slice, ...], outcome: np.ndarray,
-                values: np.ndarray) -> None:
-    """Write the results of one block; its ``outcome`` last (it marks the block done).
-
-    Parameters
-    ----------
-    group : zarr.Group
-        The open store.
-    block : tuple of slice
-        The block.
-    outcome : ndarray of int8
-        Outcome of each case of the block, in the block's C order.
-    values : ndarray
-        Float results, shape ``(cases, len(RESULT_VARIABLES))``.
-    """
-    shape = tuple(s.stop - s.start for s in block)
-    for j, name in enumerate(RESULT_VARIABLES):
-        group[name][block] = values[:, j].reshape(shape)
-    group["outcome"][block] = np.asarray(outcome, dtype=np.int8).reshape(shape)
-
-
 class BlockWriter:
-    """Writes finished blocks into the store of ``folder`` as :func:`write_block` does.
+    """Writes the results of finished blocks into the store of ``folder``; a block's
+    ``outcome`` last (it marks the block done).
 
     The arrays are opened once, and with Zarr 3 the variables of a block are written
     together through its asynchronous API (one wait for all of them: 9 ms a block instead
-    of 40 ms, time the sweep's own process takes from the workers on a small machine);
-    the outcome is written after them, as it marks the block done. :meth:`close` when done.
+    of 40 ms, time the sweep's own process takes from the workers on a small machine).
+    :meth:`close` when done.
     """
 
     def __init__(self, folder: str | Path) -> None:
@@ -239,7 +219,18 @@ class BlockWriter:
 
     def write(self, block: tuple[slice, ...], outcome: np.ndarray, values: np.ndarray
               ) -> None:
-        """Write one block (arguments of :func:`write_block`)."""
+        """Write one block.
+
+        Parameters
+        ----------
+        block : tuple of slice
+            The block.
+        outcome : ndarray of int8
+            Outcome of each case of the block, in the block's C order.
+        values : ndarray
+            Float results, shape ``(cases, len(RESULT_VARIABLES))`` [units of the
+            variables].
+        """
         shape = tuple(s.stop - s.start for s in block)
         columns = {name: values[:, j].reshape(shape)
                    for j, name in enumerate(RESULT_VARIABLES)}
