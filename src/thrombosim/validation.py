@@ -18,7 +18,7 @@ Each data set is a TOML file in ``thrombosim/data/validation`` with
 
 from __future__ import annotations
 
-import sys
+import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,11 +26,6 @@ from typing import Any
 
 from thrombosim.case.units import parse_quantity
 from thrombosim.errors import ParameterError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
 
 #: folder of the data sets
 DATA_DIR = Path(__file__).parent / "data" / "validation"

@@ -392,11 +392,8 @@ def test_chart_specs_do_not_depend_on_the_values():
     base = thrombosim.load_case("paper-10mm")
     res = [thrombosim.simulate(thrombosim.with_overrides(base, {"suction.pressure": p}))
            for p in ("30 kPa", "20 kPa")]
-    specs = [[C.slice_chart([(r, "current")], "displacement", "mm", "d"),
-              C.slice_chart([(r, "current")], "von_mises_stress", "kPa", "s",
-                            r.summary["stress_limit_kPa"]),
-              C.stress_elongation_chart([(r, "current")]), C.mohr_chart([(r, "current")]),
-              C.clot_chart(r, 3), C.material_chart(r.case)] for r in res]
+    specs = [[C.mohr_chart([(r, "current")]), C.clot_chart(r, 3), C.material_chart(r.case)]
+             for r in res]
     for a, b in zip(*specs, strict=True):
         assert _spec_only(a) == _spec_only(b)
         assert a["datasets"].keys() == b["datasets"].keys()
@@ -406,22 +403,39 @@ def test_chart_specs_do_not_depend_on_the_values():
         # no work per point the canvas does not show: no ARIA text, no parsing of columns
         assert a["config"]["aria"] is False
         assert all(layer["data"]["format"] == {"parse": None} for layer in a["layer"])
-    assert not specs[0][0]["datasets"]["lines"].equals(specs[1][0]["datasets"]["lines"])
+    assert not specs[0][1]["datasets"]["slices"].equals(specs[1][1]["datasets"]["slices"])
 
 
-def test_chart_tables_hold_the_values_of_the_run(run):
+def test_plots_hold_the_values_of_the_run(run):
     from thrombosim.app import charts as C
 
     _, res = run
-    lines = C.slice_chart([(res, "current")], "displacement", "mm", "d")["datasets"]["lines"]
+    plot = C.line_plot([(res, "current")], "displacement", "mm", "d")
+    [drawn] = plot["runs"]
     disp = res.fields["displacement"]
     t = res.output.time
     n_s = disp.shape[1]
-    for s in (1, n_s):
-        one = lines[lines["slice"] == s]
-        i = np.searchsorted(t, one["time_s"].to_numpy())
-        np.testing.assert_array_equal(t[i], one["time_s"])
-        np.testing.assert_allclose(one["value"], disp[i, s - 1] * 1e3, rtol=1e-12)
+    assert [line["name"] for line in drawn["lines"]] == [f"slice {j}" for j in range(1, n_s + 1)]
+    i = np.searchsorted(t, drawn["x"])
+    np.testing.assert_array_equal(t[i], drawn["x"])  # instants of the run itself
+    assert i[0] == 0 and i[-1] == t.size - 1
+    for j in (0, n_s - 1):
+        np.testing.assert_allclose(drawn["lines"][j]["y"], disp[i, j] * 1e3, rtol=1e-12)
+    assert len(set(line["color"] for line in drawn["lines"])) == n_s
+    # the largest stress of the run is among the instants drawn
+    vm = C.line_plot([(res, "current")], "von_mises_stress", "kPa", "s")["runs"][0]
+    assert max(max(line["y"]) for line in vm["lines"]) == pytest.approx(
+        res.fields["von_mises_stress"].max() / 1e3, rel=1e-12)
+    curve = C.stress_elongation_plot([(res, "current")])["runs"][0]
+    np.testing.assert_allclose(max(curve["lines"][0]["y"]),
+                               res.fields["von_mises_stress"].max() / 1e3, rtol=1e-12)
+    # every point drawn is (clot elongation [mm], largest slice stress [kPa]) of an instant
+    every = np.stack([res.fields["clot_elongation"] * 1e3,
+                      res.fields["von_mises_stress"].max(axis=1) / 1e3], axis=1)
+    drawn_points = np.stack([curve["x"], curve["lines"][0]["y"]], axis=1)
+    assert len(drawn_points) <= 2 * L.MAX_PLOT_POINTS
+    for point in drawn_points:
+        assert np.isclose(every, point, rtol=1e-12, atol=0.0).all(axis=1).any()
     clot = C.clot_chart(res, 2)["datasets"]
     np.testing.assert_allclose(clot["slices"]["von_mises_kPa"],
                                res.fields["von_mises_stress"][2] / 1e3)
@@ -434,11 +448,18 @@ def test_stress_limit_rule_only_when_in_range(run):
 
     _, res = run
     top = res.fields["von_mises_stress"].max() / 1e3
-    near = C.slice_chart([(res, "c")], "von_mises_stress", "kPa", "s", 1.5 * top)
-    far = C.slice_chart([(res, "c")], "von_mises_stress", "kPa", "s", 3.0 * top)
-    assert near["datasets"]["limit"]["value"].tolist() == [1.5 * top]
-    assert far["datasets"]["limit"].empty
-    assert _spec_only(near) == _spec_only(far)
+    near = C.line_plot([(res, "c")], "von_mises_stress", "kPa", "s", 1.5 * top)
+    far = C.line_plot([(res, "c")], "von_mises_stress", "kPa", "s", 3.0 * top)
+    assert near["rules"] == [1.5 * top]
+    assert far["rules"] == []
+
+
+def test_many_slices_are_coloured_along_a_scale():
+    from thrombosim.app import charts as C
+
+    few, many = C.slice_colors(6), C.slice_colors(40)
+    assert len(set(few)) == 6 and len(set(many)) == 40
+    assert many[0] != many[-1] and all(c.startswith("#") and len(c) == 7 for c in many)
 
 
 def test_decimated_instants_keep_every_peak():
@@ -468,16 +489,15 @@ def test_a_pinned_run_is_drawn_dashed_beside_the_current_one():
     both = C.result_charts(now, pin)
     assert C.result_charts(now, pin) is both  # cached by the resolved cases
     for a, b in zip(alone, both, strict=True):
-        assert "run" not in a["datasets"][a["layer"][0]["data"]["name"]]  # one run: no column
-        layer = b["layer"][0]
-        assert "strokeDash" in layer["encoding"] and "strokeDash" not in \
-            a["layer"][0]["encoding"]
-        table = b["datasets"][layer["data"]["name"]]
-        assert set(table["run"]) == {"current", f"pinned: {base.name}"}
-    lines = both[0]["datasets"]["lines"]
-    pinned = lines[lines["run"] != "current"]
+        assert [r["name"] for r in a["runs"]] == ["current"]
+        assert [r["name"] for r in b["runs"]] == ["current", f"pinned: {base.name}"]
+        assert b["runs"][0]["dash"] == [] and b["runs"][1]["dash"] == C.PINNED_DASH
+        assert [e["name"] for e in b["legend"]][-2:] == ["current", f"pinned: {base.name}"]
+        assert a["runs"][0] == b["runs"][0]  # the current run drawn as without the pin
+    pinned = both[0]["runs"][1]
     res = thrombosim.simulate(base)
-    assert pinned["value"].max() == pytest.approx(res.fields["displacement"].max() * 1e3)
+    assert max(max(line["y"]) for line in pinned["lines"]) == pytest.approx(
+        res.fields["displacement"].max() * 1e3)
 
 
 def test_catheter_section_and_entry_outcomes_reach_the_app():

@@ -5,9 +5,13 @@ The headline von Mises stress is read from the page and compared with ``simulate
 same case, to the digits shown. Each input change (Enter in the box) is timed in the page's
 own clock: to the updated headline, to the rerun over (nothing out of date), and to the last
 chart redrawn (the last change of any chart's drawing, once every chart of the results has
-been drawn anew and all have been still for a while). The figures are printed; they are
-bounded only generously, as figures to read rather than tight checks. The median of five
-changes per paper preset is measured by the slow test at the end.
+been drawn anew and all have been still for a while). The page records these instants
+itself, as they happen; the test only asks for them every tenth of a second, so that its
+questions (each one a script run in the page, some of them a layout of the page) do not
+delay what they time. The figures are printed; they are bounded only generously, as figures
+to read rather than tight checks. The slow test at the end measures the median of ten
+changes per paper preset, after three changes that warm the page up (the browser compiles
+the page's code on its first uses; those first changes are printed too).
 """
 
 from __future__ import annotations
@@ -36,6 +40,9 @@ pytestmark = pytest.mark.browser
 
 HOST = "127.0.0.1"
 HEADLINE = "max von Mises"
+#: a chart of the page: the app's canvas plotter (the result charts) or a Vega-Lite chart
+CHARTS = '[data-testid="thrombosimPlot"], [data-testid="stVegaLiteChart"]'
+CHARTS_OF_MAIN = ", ".join(f'[data-testid="stMain"] {c.strip()}' for c in CHARTS.split(","))
 PRESSURE_BOX = "pressure [kPa]"  # the label of suction.pressure in the input panel
 START_TIMEOUT_S = 60.0
 FIRST_PAGE_TIMEOUT_MS = 120_000
@@ -68,10 +75,24 @@ QUIET_MS = 300
 # (a mutation record, a microtask queued by the drawing).
 _CHART_CLOCK_JS = """
 (() => {
-  const clock = window.__chartClock = {enter: null, last: new WeakMap(), any: 0};
-  const CHART = '[data-testid="stVegaLiteChart"]';
+  const clock = window.__chartClock = {enter: null, last: new WeakMap(), any: 0,
+                                       headline: null, settled: null, before: null};
+  const CHART = CHARTS;
+  // the headline's text, read without a layout of the page (textContent, not innerText)
+  const headline = () => {
+    for (const m of document.querySelectorAll('[data-testid="stMetric"]')) {
+      const l = m.querySelector('[data-testid="stMetricLabel"]');
+      const v = m.querySelector('[data-testid="stMetricValue"]');
+      if (l && v && l.textContent.trim() === HEADLINE) return v.textContent.trim();
+    }
+    return null;
+  };
   document.addEventListener('keydown', (e) => {
-    if (e.key === 'Enter') clock.enter = performance.now();
+    if (e.key === 'Enter') {
+      clock.enter = performance.now();
+      clock.before = headline();
+      clock.headline = clock.settled = null;
+    }
   }, true);
   new MutationObserver((records) => {
     const now = performance.now();
@@ -80,6 +101,14 @@ _CHART_CLOCK_JS = """
       const chart = node && node.closest(CHART);
       if (chart) { clock.last.set(chart, now); clock.any = now; }
     }
+    if (clock.enter === null) return;
+    if (clock.headline === null) {
+      const h = headline();
+      if (h !== null && h !== clock.before) clock.headline = now;
+    }
+    // the rerun is over once the new headline is shown and no element is out of date
+    if (clock.headline !== null && clock.settled === null
+        && document.querySelector('[data-stale="true"]') === null) clock.settled = now;
   }).observe(document, {subtree: true, childList: true, attributes: true,
                         characterData: true});
   const drawn = new Set();
@@ -100,25 +129,24 @@ _CHART_CLOCK_JS = """
     };
   }
 })();
-"""
+""".replace("HEADLINE", repr(HEADLINE)).replace("CHARTS", repr(CHARTS))
 # the charts of the results (main area, shown): ms after the Enter of each one's last change
 _CHART_TIMES_JS = """
 () => {
   const clock = window.__chartClock;
-  const charts = Array.from(document.querySelectorAll(
-    '[data-testid="stMain"] [data-testid="stVegaLiteChart"]')).filter(
-    (c) => c.offsetParent !== null);
+  // (every chart of the main area is shown: its views are drawn only when chosen)
+  const charts = Array.from(document.querySelectorAll(CHARTS_OF_MAIN));
   return charts.map((c) => {
     const t = clock.last.get(c);
     return t === undefined || t < clock.enter ? null : t - clock.enter;
   });
 }
-"""
+""".replace("CHARTS_OF_MAIN", repr(CHARTS_OF_MAIN))
 # every chart of the results drawn anew after the Enter, all still for QUIET_MS
 _CHARTS_DONE_JS = f"""
 () => {{
   const clock = window.__chartClock;
-  if (clock.enter === null) return false;
+  if (clock.enter === null || clock.settled === null) return false;
   if (document.querySelector('[data-stale="true"]') !== null) return false;
   const times = ({_CHART_TIMES_JS})();
   return times.length > 0 && times.every((t) => t !== null)
@@ -306,25 +334,29 @@ def server_ms(pg) -> float | None:
     return float(text.split(marker, 1)[1].split(" ms", 1)[0])
 
 
+#: how often the test asks the page whether an update is done [ms]; the times come from the
+#: page's own records, so this only sets how soon the test goes on
+POLL_MS = 100
+
+
 def enter_pressure(pg, text: str) -> Update:
     """Type ``text`` into the suction pressure box, press Enter, wait for the redrawn page.
 
-    The page is done once every chart of the results has been drawn anew after the Enter
-    and no chart has changed for ``QUIET_MS``; its charts time is that of the last change
-    of any of them (in the page's clock, so the waiting adds nothing to it).
+    The page is done once the new headline is shown, the rerun is over, every chart of the
+    results has been drawn anew after the Enter and no chart has changed for ``QUIET_MS``.
+    Its times are those the page recorded (in its own clock, from the Enter), so the
+    waiting adds nothing to them.
     """
     box = pg.get_by_role("textbox", name=PRESSURE_BOX, exact=True)
     old = headline(pg)
     box.fill(text)
-    t0 = time.perf_counter()
     box.press("Enter")
-    wait_changed(pg, old)
-    t1 = time.perf_counter()
-    pg.wait_for_function(_SETTLED_JS, timeout=UPDATE_TIMEOUT_MS)
-    t2 = time.perf_counter()
-    pg.wait_for_function(_CHARTS_DONE_JS, polling=50, timeout=UPDATE_TIMEOUT_MS)
+    pg.wait_for_function(_CHARTS_DONE_JS, polling=POLL_MS, timeout=UPDATE_TIMEOUT_MS)
+    assert headline(pg) != old
+    clock = pg.evaluate("() => { const c = window.__chartClock; "
+                        "return [c.headline - c.enter, c.settled - c.enter]; }")
     each = [t / 1e3 for t in pg.evaluate(_CHART_TIMES_JS)]
-    return Update(t1 - t0, t2 - t0, max(each), each, server_ms(pg))
+    return Update(clock[0] / 1e3, clock[1] / 1e3, max(each), each, server_ms(pg))
 
 
 def ms(seconds: list[float]) -> str:
@@ -403,10 +435,16 @@ def test_mohr_circle_and_clot_are_drawn_only_in_their_chosen_view(page):
     assert mohr.count() == 0  # the other view is gone
 
 
-@pytest.mark.slow  # a page load and five runs per preset: the figure, not a check
+#: changes that warm the page up before the timed ones, and the timed ones [kPa] (each a new
+#: run: none cached)
+WARM_UP_KPA = [24, 32, 38]
+TIMED_KPA = [20, 25, 35, 40, 45, 22, 33, 42, 27, 37]
+
+
+@pytest.mark.slow  # a page load and thirteen runs per preset: the figure, not a check
 @pytest.mark.parametrize("preset", ["paper-10mm", "paper-30mm", "paper-10mm-slip"])
-def test_update_latency_of_five_pressure_changes(page, preset):
-    pressures = [20, 25, 35, 40, 45]  # [kPa], each a new run (none cached)
+def test_update_latency_of_ten_pressure_changes(page, preset):
+    pressures = WARM_UP_KPA + TIMED_KPA
     expected = [expected_kpa(preset, p) for p in pressures]  # before timing: not competing
     if preset != "paper-10mm":
         choose_preset(page, preset)
@@ -415,15 +453,20 @@ def test_update_latency_of_five_pressure_changes(page, preset):
     for p, want in zip(pressures, expected, strict=True):
         ups.append(enter_pressure(page, str(p)))
         assert_shown(headline(page), want)
+    first, ups = ups[:len(WARM_UP_KPA)], ups[len(WARM_UP_KPA):]
     med = statistics.median
+    q1, _, q3 = statistics.quantiles([u.charts_s for u in ups], n=4)
     print(f"\n{preset}, median of {len(ups)} input changes: headline "
           f"{med(u.headline_s for u in ups) * 1e3:.0f} ms, rerun over "
           f"{med(u.settled_s for u in ups) * 1e3:.0f} ms, last chart redrawn "
-          f"{med(u.charts_s for u in ups) * 1e3:.0f} ms (each change: "
-          f"{ms([u.charts_s for u in ups])} ms; script "
-          f"{med(u.server_ms or 0.0 for u in ups):.0f} ms)")
+          f"{med(u.charts_s for u in ups) * 1e3:.0f} ms [quartiles {q1 * 1e3:.0f}-"
+          f"{q3 * 1e3:.0f}] (each change: {ms([u.charts_s for u in ups])} ms; script "
+          f"{med(u.server_ms or 0.0 for u in ups):.0f} ms); the first {len(first)} changes "
+          f"after the page loaded (not in the median): last chart after "
+          f"{ms([u.charts_s for u in first])} ms; median of all {len(first) + len(ups)}: "
+          f"{med(u.charts_s for u in [*first, *ups]) * 1e3:.0f} ms")
     n_charts = len(ups[0].each_chart_s)
     for i in range(n_charts):
         print(f"  chart {i + 1} of {n_charts}: last change after "
               f"{med(u.each_chart_s[i] for u in ups) * 1e3:.0f} ms (median)")
-    assert max(u.charts_s for u in ups) < LATENCY_BOUND_S
+    assert max(u.charts_s for u in [*first, *ups]) < LATENCY_BOUND_S

@@ -110,3 +110,15 @@ def test_relief_outside_the_press_fit_is_warned_as_unused():
     assert not any("contact.capacity" in w for w in case.warnings)
     assert build_chain(case).relief == 0.0
     assert math.isclose(float(np.sum(build_chain(case).capacity(np.zeros(11)))), 0.01)
+
+
+@pytest.mark.parametrize("options", [{}, {"capacity": "spatial"}, {"lateral_relief": True},
+                                     {"capacity": "spatial", "lateral_relief": True}])
+def test_resistive_forces_are_the_capacity_at_rest_summed(options):
+    m = _model(**options)
+    static, kinetic = m.resistive_forces
+    rest = np.zeros(m.n_faces)
+    # by hand: 6 mm of contact at rest, all of it friction per length
+    assert static == pytest.approx(m.friction_static * 6 * MM, rel=1e-12)
+    assert static == pytest.approx(float(np.sum(m.capacity(rest, static=True))), rel=1e-12)
+    assert kinetic == pytest.approx(float(np.sum(m.capacity(rest, static=False))), rel=1e-12)

@@ -1,16 +1,24 @@
-"""The app's charts as plain Vega-Lite specifications with their tables.
+"""The app's charts: the result charts as plot data for the app's canvas plotter, the
+others as plain Vega-Lite specifications with their tables.
 
-A spec depends only on the shape of what is drawn (how many slices), never on the values:
-those are all in its tables, each a named dataset of a fixed name (one per layer, so that no
-layer filters rows). So when an input changes, the page sends the same spec with new tables
-and the browser swaps the data of the chart it already has, instead of building a new one
-(which takes far longer). The browser evaluates Vega expressions with an interpreter, so
-the specs avoid expressions per row: no filter transforms, no checks for invalid values
-beyond the two per point Vega-Lite always adds (the tables hold finite numbers only), no
-parsing of the tables' columns (they arrive as numbers) and no accessibility description per
-point (a canvas drawing has no elements to describe). Every table comes from the functions of
-:mod:`thrombosim.app.logic`, i.e. from the runs of :func:`thrombosim.simulate`; nothing
-is computed here.
+The three charts redrawn on every input change (displacement and von Mises stress of each
+slice over time, stress against elongation) are drawn by ``plot.js``, a canvas line plotter
+of the app: with Streamlit's Vega-Lite element their redraw took the browser about 60 ms
+(Vega evaluates its encodings point by point through an expression interpreter), which the
+plotter does in a few. Their data (:func:`line_plot`, :func:`stress_elongation_plot`) are
+the runs' own values at the instants of :func:`thrombosim.app.logic.plot_indices`.
+
+The other charts (Mohr's circle, the clot at an instant, the material curves) are drawn
+when their view is open; each is a Vega-Lite spec that depends only on the shape of what is
+drawn (how many slices), never on the values: those are all in its tables, each a named
+dataset of a fixed name (one per layer, so that no layer filters rows). So when an input
+changes, the page sends the same spec with new tables and the browser swaps the data of the
+chart it already has, instead of building a new one. The specs avoid expressions per row:
+no filter transforms, no checks for invalid values beyond the two per point Vega-Lite always
+adds (the tables hold finite numbers only), no parsing of the tables' columns (they arrive
+as numbers) and no accessibility description per point (a canvas drawing has no elements to
+describe). Every table comes from the functions of :mod:`thrombosim.app.logic`, i.e. from
+the runs of :func:`thrombosim.simulate`; nothing is computed here.
 """
 
 from __future__ import annotations
@@ -68,14 +76,41 @@ def _runs_table(frames: list[Any], runs: Sequence[tuple[Any, str]]):
     return df if len(runs) > 1 else df.drop(columns="run")
 
 
-def slice_chart(runs: Sequence[tuple[Any, str]], variable: str, unit: str, title: str,
-                limit: float | None = None) -> Spec:
-    """A per-slice variable over time, one line per slice and run.
+#: height of the result charts [px]
+PLOT_HEIGHT = 330
+#: dash pattern of a pinned run's lines [px]
+PINNED_DASH = [5, 3]
+
+
+@lru_cache(maxsize=64)
+def slice_colors(n: int) -> tuple[str, ...]:
+    """A colour per slice: Tableau's ten categorical colours up to :data:`MANY_SLICES`,
+    else along the viridis scale (slice 1 dark)."""
+    from matplotlib import colormaps
+    from matplotlib.colors import to_hex
+
+    if n <= MANY_SLICES:
+        return tuple(to_hex(colormaps["tab10"](k)) for k in range(n))
+    return tuple(to_hex(c) for c in colormaps["viridis"](np.linspace(0.0, 1.0, n)))
+
+
+def _run_legend(runs: Sequence[tuple[Any, str]]) -> list[dict[str, Any]]:
+    """The legend entries telling the runs apart (only with a pinned run)."""
+    if len(runs) < 2:
+        return []
+    return [{"name": name, "color": "#808080", "dash": [] if k == 0 else PINNED_DASH}
+            for k, (_, name) in enumerate(runs)]
+
+
+def line_plot(runs: Sequence[tuple[Any, str]], variable: str, unit: str, title: str,
+              limit: float | None = None) -> dict[str, Any]:
+    """A per-slice variable over time, one line per slice and run, for the app's plotter.
 
     Parameters
     ----------
     runs : sequence of (SimulationResult, str)
-        The runs drawn and their names (the first is the current one).
+        The runs drawn and their names (the first is the current one; the others are
+        dashed).
     variable : str
         A per-slice field of the runs (``"displacement"``).
     unit : str
@@ -89,43 +124,50 @@ def slice_chart(runs: Sequence[tuple[Any, str]], variable: str, unit: str, title
     Returns
     -------
     dict
-        The Vega-Lite spec with its tables: ``lines`` (``time_s, slice, value`` and, with
-        a pinned run, ``run``, from :func:`~thrombosim.app.logic.slice_frame`) and
-        ``limit`` (``value``: no row or one).
+        ``title``, ``x_label``, ``y_label``, ``height`` [px], ``runs`` (per run: ``name``,
+        ``dash``, ``x`` the instants [s] and ``lines``, per slice ``name``, ``color`` and
+        ``y`` [``unit``], from :func:`~thrombosim.app.logic.slice_frame`), ``rules`` (the
+        limit, or nothing) and ``legend``.
     """
-    import pandas as pd
+    drawn, top, n_slices = [], 0.0, 0
+    for k, (result, name) in enumerate(runs):
+        df = L.slice_frame(result, variable, unit, name)
+        n_slices = max(n_slices, int(df["slice"].max()))
+        values = df["value"].to_numpy().reshape(-1, int(df["slice"].max()))
+        top = max(top, float(values.max()))
+        drawn.append((name, [] if k == 0 else PINNED_DASH,
+                      df["time_s"].to_numpy()[::values.shape[1]], values))
+    colors = slice_colors(n_slices)
+    out_runs = [{"name": name, "dash": dash, "x": x.tolist(),
+                 "lines": [{"name": f"slice {j + 1}", "color": colors[j],
+                            "y": values[:, j].tolist()} for j in range(values.shape[1])]}
+                for name, dash, x, values in drawn]
+    if n_slices <= MANY_SLICES:
+        legend = [{"name": f"slice {j + 1}", "color": colors[j], "dash": []}
+                  for j in range(n_slices)]
+    else:  # the ends of the scale
+        legend = [{"name": f"slice {j + 1}", "color": colors[j], "dash": []}
+                  for j in (0, n_slices - 1)]
+    shown = limit is not None and limit <= 2.0 * max(top, 1e-12)
+    return {"title": title, "x_label": "time [s]", "y_label": title, "height": PLOT_HEIGHT,
+            "runs": out_runs, "rules": [float(limit)] if shown else [],
+            "legend": legend + _run_legend(runs)}
 
-    df = _runs_table([L.slice_frame(r, variable, unit, name) for r, name in runs], runs)
-    n_slices = int(df["slice"].max())
-    shown = limit is not None and limit <= 2.0 * max(float(df["value"].max()), 1e-12)
-    rule = pd.DataFrame({"value": [float(limit)] if shown else []}, dtype=float)
-    # one line per slice: a nominal colour groups by itself, a colour scale needs a detail
-    by_slice = {"color": {"field": "slice", "type": "quantitative",
-                          "scale": {"scheme": "viridis"}},
-                "detail": {"field": "slice", "type": "nominal"}} \
-        if n_slices > MANY_SLICES else {"color": {"field": "slice", "type": "nominal"}}
-    lines = {"data": {"name": "lines"}, "mark": {"type": "line", "strokeWidth": 1.2},
-             "encoding": {"x": {"field": "time_s", "type": "quantitative",
-                                "title": "time [s]"},
-                          "y": {"field": "value", "type": "quantitative", "title": title},
-                          **by_slice, **_run_dash(runs)}}
-    rules = {"data": {"name": "limit"},
-             "mark": {"type": "rule", "color": "red", "strokeDash": [4, 3]},
-             "encoding": {"y": {"field": "value", "type": "quantitative"}}}
-    return chart([lines, rules], {"lines": df, "limit": rule}, title=title, height=HEIGHT)
 
-
-def stress_elongation_chart(runs: Sequence[tuple[Any, str]]) -> Spec:
-    """The largest von Mises stress over the slices against the clot elongation (table
-    ``curve``: :func:`~thrombosim.app.logic.stress_elongation_frame`)."""
-    df = _runs_table([L.stress_elongation_frame(r, name) for r, name in runs], runs)
-    layer = {"data": {"name": "curve"}, "mark": "line",
-             "encoding": {"x": {"field": "elongation_mm", "type": "quantitative",
-                                "title": "clot elongation [mm]"},
-                          "y": {"field": "von_mises_kPa", "type": "quantitative",
-                                "title": "max von Mises stress [kPa]"},
-                          **_run_dash(runs)}}
-    return chart([layer], {"curve": df}, title="stress vs elongation", height=HEIGHT)
+def stress_elongation_plot(runs: Sequence[tuple[Any, str]]) -> dict[str, Any]:
+    """The largest von Mises stress over the slices against the clot elongation, one line
+    per run (:func:`~thrombosim.app.logic.stress_elongation_frame`), for the app's
+    plotter (the keys of :func:`line_plot`)."""
+    out_runs = []
+    for k, (result, name) in enumerate(runs):
+        df = L.stress_elongation_frame(result, name)
+        out_runs.append({"name": name, "dash": [] if k == 0 else PINNED_DASH,
+                         "x": df["elongation_mm"].tolist(),
+                         "lines": [{"name": name, "color": slice_colors(1)[0],
+                                    "y": df["von_mises_kPa"].tolist()}]})
+    return {"title": "stress vs elongation", "x_label": "clot elongation [mm]",
+            "y_label": "max von Mises stress [kPa]", "height": PLOT_HEIGHT,
+            "runs": out_runs, "rules": [], "legend": _run_legend(runs)}
 
 
 def mohr_chart(runs: Sequence[tuple[Any, str]]) -> Spec:
@@ -225,14 +267,12 @@ def runs_of(case_toml: str, pinned_toml: str | None = None) -> list[tuple[Any, s
 
 @lru_cache(maxsize=L.CACHE_RUNS)
 def result_charts(case_toml: str, pinned_toml: str | None = None
-                  ) -> tuple[Spec, Spec, Spec]:
+                  ) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
     """The charts always shown, cached by the resolved cases: displacement, von Mises
-    stress (with the limit of the current run) and stress against elongation.
-
-    The page passes each to Streamlit, which copies a spec before changing it.
-    """
+    stress (with the limit of the current run) and stress against elongation, as data of
+    the app's plotter (:func:`line_plot`, :func:`stress_elongation_plot`)."""
     runs = runs_of(case_toml, pinned_toml)
     limit = runs[0][0].summary["stress_limit_kPa"]
-    return (slice_chart(runs, "displacement", "mm", "displacement [mm]"),
-            slice_chart(runs, "von_mises_stress", "kPa", "von Mises stress [kPa]", limit),
-            stress_elongation_chart(runs))
+    return (line_plot(runs, "displacement", "mm", "displacement [mm]"),
+            line_plot(runs, "von_mises_stress", "kPa", "von Mises stress [kPa]", limit),
+            stress_elongation_plot(runs))

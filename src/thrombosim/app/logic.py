@@ -20,13 +20,13 @@ import math
 import os
 import shutil
 import tempfile
+import tomllib
 from collections.abc import Callable, Mapping
 from functools import cache, lru_cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import tomllib
 
 from thrombosim.case.casefile import (
     SECTIONS,

@@ -2,7 +2,7 @@
 
 Inputs on the left, laid out like the case file; results, the operating window, the
 equations and the downloads as views chosen above them. Every computation goes through
-:mod:`thrombosim.app.logic`; this file only draws, with the Vega-Lite charts of
+:mod:`thrombosim.app.logic`; this file only draws, with the charts of
 :mod:`thrombosim.app.charts`.
 
 Kept quick to redraw: the input panel and the views are one fragment, so a changed input
@@ -11,16 +11,20 @@ boxes; only the open sections of the input panel and the chosen view run (a clos
 keeps the values last entered in it; views are segmented controls, not tabs, whose panels
 the browser checks whole on every update); the results are a fragment of their own (the
 instant slider reruns only them); every chart keeps its spec from one input to the next, so
-the browser swaps its data instead of building it again, and draws on a canvas.
+the browser swaps its data instead of building it again, and draws on a canvas; the three
+result charts are drawn by the app's own canvas plotter (``plot.js``), in a few
+milliseconds where Streamlit's Vega-Lite element took some sixty.
 """
 
 from __future__ import annotations
 
 import copy
 import time
+from pathlib import Path
 
 import pandas as pd
 import streamlit as st
+import streamlit.components.v2 as components
 
 from thrombosim.app import charts as C
 from thrombosim.app import logic as L
@@ -326,8 +330,24 @@ def panel_and_case(top_error):
 
 
 def chart(where, spec) -> None:
-    """Draw a chart of :mod:`thrombosim.app.charts` (a spec with its named tables)."""
+    """Draw a Vega-Lite chart of :mod:`thrombosim.app.charts` (a spec with its named
+    tables)."""
     where.vega_lite_chart(spec=spec, width="stretch")
+
+
+#: the app's canvas line plotter (its own file; mounted in the page, not in a frame, so
+#: that it takes the page's font and colours)
+PLOTTER = components.component(
+    "thrombosim_plot", html='<div class="thrombosim-plot" data-testid="thrombosimPlot"></div>',
+    js=(Path(C.__file__).with_name("plot.js")).read_text(encoding="utf-8"),
+    isolate_styles=False)
+
+
+def plot(where, data: dict, key: str) -> None:
+    """Draw a result chart of :mod:`thrombosim.app.charts` with the plotter (``key``: the
+    same chart from one run to the next, redrawn with its new data)."""
+    with where:
+        PLOTTER(data=data, key=key)
 
 
 @st.fragment
@@ -353,9 +373,9 @@ def results_view(result, pinned, runs) -> None:
     displacement, stress, elongation = C.result_charts(state.last_run_toml,
                                                        state.get("pinned"))
     a, b = st.columns(2)  # two columns of two: the charts side by side in pairs
-    chart(a, displacement)
-    chart(b, stress)
-    chart(a, elongation)
+    plot(a, displacement, "plot:displacement")
+    plot(b, stress, "plot:stress")
+    plot(a, elongation, "plot:elongation")
     # only the chosen view runs (switching reruns these results only); a control, not tabs:
     # the browser checks a tab panel's whole content on every update
     sub = b.segmented_control("view of the run", RESULT_VIEWS, default=RESULT_VIEWS[0],

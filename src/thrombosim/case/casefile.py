@@ -20,12 +20,11 @@ import dataclasses
 import functools
 import logging
 import math
+import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
-
-import tomllib
 
 from thrombosim.case.fields import (
     array,

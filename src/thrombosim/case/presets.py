@@ -6,9 +6,8 @@ Listing them reads only the files (no unit registry, no numerics), so that
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import tomllib
+from pathlib import Path
 
 PRESET_DIR = Path(__file__).parent / "presets"
 

@@ -116,7 +116,7 @@ def _environment() -> list[tuple[str, str]]:
     rows = [("thrombosim", __version__), ("python", sys.version.split()[0]),
             ("machine", f"{platform.system()} {platform.machine()}, {platform.processor() or ''}"
                         .strip(", ")),
-            ("made", datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"))]
+            ("made", datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"))]
     for pkg in ("numpy", "scipy", "numba", "pint", "xarray"):
         try:
             rows.append((pkg, version(pkg)))

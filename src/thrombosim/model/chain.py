@@ -174,9 +174,13 @@ class ChainModel:
     def resistive_forces(self) -> tuple[float, float]:
         """Static and kinetic friction capacity of the clot at rest, summed over its faces
         [N] (the force that starts it sliding, and the one that keeps it sliding)."""
-        rest = np.zeros(self.n_faces)
-        return (float(np.sum(self.capacity(rest, static=True))),
-                float(np.sum(self.capacity(rest, static=False))))
+        # :meth:`capacity` at u = 0: the tributary intervals at rest (spatial or not) and no
+        # strain to relieve the press fit, so one overlap sum gives both (a sweep asks it
+        # of every case: a fifth of the cost of the general call)
+        overlap = (np.minimum(self.tributary_hi, self.contact_length)
+                   - np.maximum(self.tributary_lo, 0.0))
+        rest = float(np.sum(np.maximum(overlap, 0.0)))
+        return float(self.friction_static * rest), float(self.friction_kinetic * rest)
 
     @property
     def viscoelastic(self) -> bool:

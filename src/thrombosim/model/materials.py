@@ -140,6 +140,8 @@ def _forces_vec(e, length, area, kind, p0, p1, xs, ys, n):  # pragma: no cover -
 #: Largest tangents of the closed-form laws met lately, by (law, parameters, slice):
 #: the cases of a sweep share a few materials. Oldest first.
 _MAX_TANGENTS: Recent[float] = Recent(kept=4096)
+#: Small-strain moduli of the laws met lately, by the law's values and the slice.
+_SMALL_STRAIN_MODULI: Recent[float] = Recent(kept=4096)
 
 
 @dataclass(frozen=True)
@@ -211,9 +213,20 @@ class MaterialLaw:
         return self.table_y.reshape(1, -1)
 
     def small_strain_modulus(self, length: float, area: float) -> float:
-        """Tangent modulus at zero strain [Pa] (for a per-spring law: K l / A0)."""
-        _, k = self.force(np.zeros(1), length, area)
-        return float(k[0]) * length / area
+        """Tangent modulus at zero strain [Pa] (for a per-spring law: K l / A0).
+
+        Remembered by the law's values (a sweep's cases share a few laws, and one call
+        of the compiled force law from Python costs more than a small chain's set-up).
+        """
+        key = (self.kind, self.p0, self.p1, self.p2, length, area)
+        if self.kind in (TABLE, PAPER_TABLE):
+            key += (self.table_x.tobytes(), self.table_y.tobytes())
+
+        def modulus() -> float:
+            _, k = self.force(np.zeros(1), length, area)
+            return float(k[0]) * length / area
+
+        return _SMALL_STRAIN_MODULI.get_or_make(key, modulus)
 
     def strain_energy(self, elongation: np.ndarray, length: float, area: float) -> np.ndarray:
         """Strain energy stored in springs of the given elongations [J].

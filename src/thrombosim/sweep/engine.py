@@ -63,7 +63,8 @@ class SweepReport:
     failures : dict
         Case index -> message of the failed cases.
     dataset : xarray.Dataset or None
-        The results (complete sweeps).
+        The results of a complete sweep, read from the result folder when first asked
+        for (a sweep itself never imports xarray).
     """
 
     output: Path
@@ -73,7 +74,15 @@ class SweepReport:
     wall_time_s: float = 0.0
     complete: bool = False
     failures: dict[int, str] = field(default_factory=dict)
-    dataset: Any = None
+    _dataset: Any = field(default=None, repr=False)
+
+    @property
+    def dataset(self) -> Any:
+        """The results of a complete sweep (:func:`thrombosim.sweep.store.load_dataset`),
+        or ``None``."""
+        if self._dataset is None and self.complete:
+            self._dataset = store.load_dataset(self.output)
+        return self._dataset
 
     @property
     def rate(self) -> float:
@@ -394,11 +403,8 @@ def prepare_output(spec: SweepSpec, output: str | Path, base_toml: str, *,
     if not (target / store.ZARR_NAME).is_dir():
         raise OutputPathError("--output", str(output), "a sweep folder with results.zarr",
                               hint="its store is missing; use --overwrite")
-    import xarray as xr
-
     try:
-        with xr.open_zarr(target / store.ZARR_NAME, consolidated=False) as ds:
-            attrs = dict(ds.attrs)
+        attrs = store.store_attrs(target)
     except Exception as exc:  # noqa: BLE001 - a damaged store: say so, never crash
         raise OutputPathError("--output", str(output), "a readable sweep store",
                               hint=f"results.zarr cannot be read ({exc}); use --overwrite"
@@ -411,20 +417,13 @@ def prepare_output(spec: SweepSpec, output: str | Path, base_toml: str, *,
     return True
 
 
-def _create(spec: SweepSpec, output: Path, base_toml: str, values, block_cases: int, *,
-            overwrite: bool, inputs: Sequence[str | Path]) -> None:
-    from thrombosim import __version__
+def _create(output: Path, lay: store.Layout, chunks: Sequence[int], spec_toml: str,
+            base_toml: str, *, overwrite: bool, inputs: Sequence[str | Path]) -> None:
     from thrombosim.output.policy import atomic_output_dir
 
-    ds = store.skeleton(spec, base_toml, __version__,
-                        values if spec.kind == "sample" else None)
-    if spec.kind == "sample":  # what the analysis checks before reading the case order
-        ds.attrs["design"] = spec.design
-        if spec.design == "sobol":
-            ds.attrs["base_samples"] = int(spec.samples)
     with atomic_output_dir(output, "sweep", overwrite, inputs) as tmp:
-        store.create_store(tmp, ds, store.block_shape(spec.shape, block_cases))
-        (tmp / store.SPEC_NAME).write_text(spec.to_toml(), encoding="utf-8")
+        store.create_store(tmp, lay, chunks)
+        (tmp / store.SPEC_NAME).write_text(spec_toml, encoding="utf-8")
         (tmp / store.CASE_NAME).write_text(base_toml, encoding="utf-8")
 
 
@@ -466,7 +465,7 @@ def run_spec(spec: SweepSpec, output: str | Path, *, workers: int | None = None,
     -------
     SweepReport
     """
-    from thrombosim import __version__  # noqa: F401 - version recorded by the store
+    from thrombosim import __version__
 
     t0 = time.perf_counter()
     base = spec.load_base()
@@ -512,8 +511,9 @@ def run_spec(spec: SweepSpec, output: str | Path, *, workers: int | None = None,
             # process creates the store (on two cores that hides most of its cost)
             _warm_up(base)
             results = _PoolRun(tasks, args, min(n_local, len(todo)))
+        lay = store.layout(spec, base_toml, __version__, values)
         if not continuing:
-            _create(spec, output, base_toml, values, block_cases, overwrite=overwrite,
+            _create(output, lay, chunks, lay.attrs["sweep_spec"], base_toml, overwrite=overwrite,
                     inputs=inputs)
             group = store.open_group(output)
             if store.chunk_shape(group) != tuple(chunks):  # pragma: no cover - a bug guard
@@ -530,6 +530,8 @@ def run_spec(spec: SweepSpec, output: str | Path, *, workers: int | None = None,
             results.close()
         raise
     writer = None
+    # the results as written to the store: those of the earlier calls read back
+    kept = store.read_results(output) if continuing else store.empty_results(spec.shape)
     try:
         writer = store.BlockWriter(output)
         store.load_writers()  # while a pool or a cluster computes the first blocks
@@ -537,6 +539,9 @@ def run_spec(spec: SweepSpec, output: str | Path, *, workers: int | None = None,
             idx = flat.pop(j)
             store.append_failures(output, [(idx[i], msg) for i, msg in failed])
             writer.write(all_blocks[j], outcome, rows)
+            kept["outcome"].reshape(-1)[idx] = outcome
+            for k, name in enumerate(store.RESULT_VARIABLES):
+                kept[name].reshape(-1)[idx] = rows[:, k]
             report.n_computed += len(idx)
             if progress is not None:
                 progress(len(idx))
@@ -549,12 +554,11 @@ def run_spec(spec: SweepSpec, output: str | Path, *, workers: int | None = None,
         if client is not None and isinstance(scheduler, str):
             client.close()
         report.wall_time_s = time.perf_counter() - t0
-    ds = store.load_dataset(output)
+    outcome = kept["outcome"]
     report.failures = store.read_failures(output)
-    report.n_failed = int(np.sum(ds["outcome"].values == store.OUTCOME_FAILED))
-    report.complete = store.is_complete(ds)
+    report.n_failed = int(np.sum(outcome == store.OUTCOME_FAILED))
+    report.complete = not bool(np.any(outcome == store.NOT_COMPUTED))
     if report.complete:
-        store.export(ds, output)
-        report.dataset = ds
+        store.export(lay, kept, output)
     report.wall_time_s = time.perf_counter() - t0
     return report

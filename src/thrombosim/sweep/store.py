@@ -19,6 +19,12 @@ divided into blocks of cases (one Zarr chunk each), and a block is written as so
 cases are computed, its ``outcome`` last, so a block whose outcome holds no
 :data:`NOT_COMPUTED` is complete. ``results.nc`` and ``results.csv`` are written when the
 sweep is complete; ``failures.jsonl`` lists the cases that failed with their message.
+
+A sweep writes all three without xarray (Zarr 3 for the store, h5netcdf for the NetCDF
+file, numpy for the table), in the layout xarray reads as the dataset above
+(:func:`load_dataset`, :func:`xarray.open_zarr`, :func:`xarray.open_dataset`): importing
+xarray with pandas and dask cost a sweep's own process about a second of processor time,
+taken from its workers on a small machine.
 """
 
 from __future__ import annotations
@@ -26,13 +32,14 @@ from __future__ import annotations
 import json
 import math
 import re
+import tomllib
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from itertools import product
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import tomllib
 
 from thrombosim.model.risk import OUTCOMES, outcome_name
 
@@ -120,8 +127,37 @@ def block_indices(shape: Sequence[int], block: tuple[slice, ...]) -> np.ndarray:
     return np.ravel_multi_index([g.ravel() for g in grids], tuple(shape))
 
 
-def skeleton(spec, base_case_toml: str, version: str, sample_values=None):
-    """The dataset of ``spec`` with no case computed (outcome :data:`NOT_COMPUTED`).
+@dataclass(frozen=True)
+class Layout:
+    """What the results of a sweep hold besides the computed values: dimensions, their
+    coordinates, the sampled fields and the dataset's attributes.
+
+    One description for every writer (the Zarr store, NetCDF, CSV) and for
+    :func:`skeleton`, so that all of them show the same dataset.
+
+    Attributes
+    ----------
+    dims : tuple of str
+        Dimensions of the results, in order.
+    shape : tuple of int
+        Their lengths.
+    coords : dict
+        Grid sweeps: dimension name -> (values, unit) of its coordinate [field unit].
+    fields : dict
+        Sample sweeps: field key -> (values over ``sample``, unit) [field unit].
+    attrs : dict
+        Attributes of the dataset (strings and integers).
+    """
+
+    dims: tuple[str, ...]
+    shape: tuple[int, ...]
+    coords: dict[str, tuple[np.ndarray, str]]
+    fields: dict[str, tuple[np.ndarray, str]]
+    attrs: dict[str, Any]
+
+
+def layout(spec, base_case_toml: str, version: str, sample_values=None) -> Layout:
+    """The :class:`Layout` of the sweep ``spec``.
 
     Parameters
     ----------
@@ -136,42 +172,112 @@ def skeleton(spec, base_case_toml: str, version: str, sample_values=None):
 
     Returns
     -------
-    xarray.Dataset
+    Layout
+    """
+    attrs: dict[str, Any] = {"base_case_toml": base_case_toml, "sweep_spec": spec.to_toml(),
+                             "thrombosim_version": version, "kind": spec.kind}
+    coords: dict[str, tuple[np.ndarray, str]] = {}
+    fields: dict[str, tuple[np.ndarray, str]] = {}
+    if spec.kind == "grid":
+        dims = tuple(spec.keys)
+        coords = {f.key: (np.asarray(v, dtype=float), f.unit or "1")
+                  for f, v in zip(spec.fields, spec.grid, strict=True)}
+    else:
+        dims = ("sample",)
+        fields = {f.key: (np.asarray(sample_values[:, j], dtype=float), f.unit or "1")
+                  for j, f in enumerate(spec.fields)}
+        # what the analysis checks before reading the order of the cases
+        attrs["design"] = spec.design
+        if spec.design == "sobol":
+            attrs["base_samples"] = int(spec.samples)
+    return Layout(dims, tuple(spec.shape), coords, fields, attrs)
+
+
+def _outcome_attrs() -> dict[str, Any]:
+    return {"flag_values": np.array(FLAG_VALUES, dtype=np.int8),
+            "flag_meanings": FLAG_MEANINGS, "long_name": "outcome of the case"}
+
+
+def skeleton(spec, base_case_toml: str, version: str, sample_values=None):
+    """The dataset of ``spec`` with no case computed (outcome :data:`NOT_COMPUTED`), as an
+    :class:`xarray.Dataset`: the :func:`layout` of the same arguments, with its variables.
     """
     import xarray as xr
 
-    shape = spec.shape
-    if spec.kind == "grid":
-        dims = spec.keys
-        coords = {f.key: xr.Variable(f.key, np.asarray(v, dtype=float), {"units": f.unit or "1"})
-                  for f, v in zip(spec.fields, spec.grid, strict=True)}
-        data_vars: dict[str, Any] = {}
-    else:
-        dims = ("sample",)
-        coords = {}
-        data_vars = {f.key: (dims, np.asarray(sample_values[:, j], dtype=float),
-                             {"units": f.unit or "1"})
-                     for j, f in enumerate(spec.fields)}
-    data_vars["outcome"] = (dims, np.full(shape, NOT_COMPUTED, dtype=np.int8),
-                            {"flag_values": np.array(FLAG_VALUES, dtype=np.int8),
-                             "flag_meanings": FLAG_MEANINGS,
-                             "long_name": "outcome of the case"})
+    lay = layout(spec, base_case_toml, version, sample_values)
+    coords = {k: xr.Variable(k, v, {"units": u}) for k, (v, u) in lay.coords.items()}
+    data_vars: dict[str, Any] = {k: (lay.dims, v, {"units": u})
+                                 for k, (v, u) in lay.fields.items()}
+    data_vars["outcome"] = (lay.dims, np.full(lay.shape, NOT_COMPUTED, dtype=np.int8),
+                            _outcome_attrs())
     for name, unit in RESULT_VARIABLES.items():
-        data_vars[name] = (dims, np.full(shape, np.nan), {"units": unit})
-    attrs = {"base_case_toml": base_case_toml, "sweep_spec": spec.to_toml(),
-             "thrombosim_version": version, "kind": spec.kind}
-    return xr.Dataset(data_vars, coords=coords, attrs=attrs)
+        data_vars[name] = (lay.dims, np.full(lay.shape, np.nan), {"units": unit})
+    return xr.Dataset(data_vars, coords=coords, attrs=dict(lay.attrs))
 
 
-def create_store(folder: Path, ds, chunks: Sequence[int]) -> Path:
-    """Write the skeleton ``ds`` as ``folder/results.zarr`` cut in ``chunks``."""
+def create_store(folder: Path, lay: Layout, chunks: Sequence[int]) -> Path:
+    """Create ``folder/results.zarr`` (Zarr 3) for the sweep of ``lay``, cut in ``chunks``:
+    every case not computed (outcome :data:`NOT_COMPUTED`, results NaN).
+
+    Written with Zarr itself in the layout :func:`xarray.open_zarr` reads as the sweep's
+    dataset (``dimension_names`` of each array, attributes of the group and the arrays):
+    the sweep's own process then never imports xarray, pandas and dask while its workers
+    compute (a second of processor time on a two-core machine).
+    """
+    import zarr
+
     path = Path(folder) / ZARR_NAME
-    dims = ds["outcome"].dims
-    encoding = {name: {"chunks": tuple(chunks)} for name, var in ds.data_vars.items()
-                if var.dims == dims}
-    encoding["outcome"]["fill_value"] = None
-    ds.to_zarr(path, mode="w", encoding=encoding, consolidated=False)
+    group = zarr.open_group(str(path), mode="w", zarr_format=3,
+                            attributes=_json_attrs(lay.attrs))
+    for name, (values, unit) in lay.coords.items():
+        arr = group.create_array(name, shape=values.shape, chunks=values.shape, dtype="f8",
+                                 fill_value=np.nan, attributes={"units": unit},
+                                 dimension_names=(name,))
+        arr[...] = values
+    chunks = tuple(int(c) for c in chunks)
+    for name, (values, unit) in lay.fields.items():
+        arr = group.create_array(name, shape=lay.shape, chunks=chunks, dtype="f8",
+                                 fill_value=np.nan, attributes={"units": unit},
+                                 dimension_names=lay.dims)
+        arr[...] = values
+    outcome = group.create_array("outcome", shape=lay.shape, chunks=chunks, dtype="i1",
+                                 fill_value=0, attributes=_json_attrs(_outcome_attrs()),
+                                 dimension_names=lay.dims)
+    outcome[...] = np.full(lay.shape, NOT_COMPUTED, dtype=np.int8)
+    for name, unit in RESULT_VARIABLES.items():  # NaN, the fill value: no chunk written
+        group.create_array(name, shape=lay.shape, chunks=chunks, dtype="f8",
+                           fill_value=np.nan, attributes={"units": unit},
+                           dimension_names=lay.dims)
     return path
+
+
+def _json_attrs(attrs: dict[str, Any]) -> dict[str, Any]:
+    return {k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in attrs.items()}
+
+
+def store_attrs(folder: str | Path) -> dict[str, Any]:
+    """The attributes of the sweep stored in ``folder`` (its specification, base case,
+    version)."""
+    import zarr
+
+    return dict(zarr.open_group(str(Path(folder) / ZARR_NAME), mode="r").attrs)
+
+
+def empty_results(shape: Sequence[int]) -> dict[str, np.ndarray]:
+    """The results of ``shape`` with no case computed (as :func:`read_results` reads a
+    new store)."""
+    out = {"outcome": np.full(tuple(shape), NOT_COMPUTED, dtype=np.int8)}
+    out.update({name: np.full(tuple(shape), np.nan) for name in RESULT_VARIABLES})
+    return out
+
+
+def read_results(folder: str | Path) -> dict[str, np.ndarray]:
+    """``outcome`` and the float results of the store in ``folder``, as arrays of the
+    sweep's shape (cases not computed: outcome :data:`NOT_COMPUTED`, results NaN)."""
+    import zarr
+
+    group = zarr.open_group(str(Path(folder) / ZARR_NAME), mode="r")
+    return {name: np.asarray(group[name][...]) for name in ("outcome", *RESULT_VARIABLES)}
 
 
 def open_group(folder: Path):
@@ -190,32 +296,26 @@ class BlockWriter:
     """Writes the results of finished blocks into the store of ``folder``; a block's
     ``outcome`` last (it marks the block done).
 
-    The arrays are opened once, and with Zarr 3 the variables of a block are written
-    together through its asynchronous API (one wait for all of them: 9 ms a block instead
-    of 40 ms, time the sweep's own process takes from the workers on a small machine).
-    :meth:`close` when done.
+    The arrays are opened once, and the variables of a block are written together through
+    Zarr's asynchronous API (one wait for all of them: 9 ms a block instead of 40 ms, time
+    the sweep's own process takes from the workers on a small machine). :meth:`close` when
+    done.
     """
 
     def __init__(self, folder: str | Path) -> None:
         import asyncio
 
-        import zarr
+        import zarr.api.asynchronous as za
 
         self._path = str(Path(folder) / ZARR_NAME)
         self._names = (*RESULT_VARIABLES, "outcome")
-        self._loop = None
-        if int(zarr.__version__.split(".")[0]) >= 3:
-            import zarr.api.asynchronous as za
 
-            async def arrays():
-                group = await za.open_group(store=self._path, mode="r+")
-                return {name: await group.getitem(name) for name in self._names}
+        async def arrays():
+            group = await za.open_group(store=self._path, mode="r+")
+            return {name: await group.getitem(name) for name in self._names}
 
-            self._loop = asyncio.new_event_loop()
-            self._arrays = self._loop.run_until_complete(arrays())
-        else:  # pragma: no cover - Zarr 2
-            group = zarr.open_group(self._path, mode="r+")
-            self._arrays = {name: group[name] for name in self._names}
+        self._loop: Any = asyncio.new_event_loop()
+        self._arrays = self._loop.run_until_complete(arrays())
 
     def write(self, block: tuple[slice, ...], outcome: np.ndarray, values: np.ndarray
               ) -> None:
@@ -231,17 +331,13 @@ class BlockWriter:
             Float results, shape ``(cases, len(RESULT_VARIABLES))`` [units of the
             variables].
         """
+        import asyncio
+
         shape = tuple(s.stop - s.start for s in block)
         columns = {name: values[:, j].reshape(shape)
                    for j, name in enumerate(RESULT_VARIABLES)}
         flags = np.asarray(outcome, dtype=np.int8).reshape(shape)
         arrays = self._arrays
-        if self._loop is None:  # pragma: no cover - Zarr 2
-            for name, column in columns.items():
-                arrays[name][block] = column
-            arrays["outcome"][block] = flags
-            return
-        import asyncio
 
         async def write():
             await asyncio.gather(*(arrays[name].setitem(block, column)
@@ -312,56 +408,116 @@ def is_complete(ds) -> bool:
 
 
 def load_writers() -> None:
-    """Import what :func:`export` writes with (h5netcdf, and ``distributed``, which xarray's
-    NetCDF writer imports to look for a Dask client): a sweep does it while its workers
-    compute, not after them (two tenths of a second)."""
-    import importlib
+    """Import what :func:`export` writes NetCDF with (h5netcdf and h5py): a sweep does it
+    while its workers compute, not after them."""
     import importlib.util
 
-    for name in ("h5netcdf", "distributed"):
-        if importlib.util.find_spec(name) is not None:
-            importlib.import_module(name)
+    if importlib.util.find_spec("h5netcdf") is not None:
+        import h5netcdf  # noqa: F401
 
 
-def export(ds, folder: Path) -> None:
-    """Write ``results.nc`` and ``results.csv`` of the complete dataset into ``folder``."""
+def export(lay: Layout, results: dict[str, np.ndarray], folder: Path) -> None:
+    """Write ``results.nc`` and ``results.csv`` of a complete sweep into ``folder``.
+
+    Parameters
+    ----------
+    lay : Layout
+        The sweep's layout.
+    results : dict
+        ``outcome`` and the float results (:func:`read_results`).
+    folder : Path
+        The result folder.
+    """
     from thrombosim.output.policy import atomic_output_file
 
     folder = Path(folder)
     with atomic_output_file(folder / NETCDF_NAME, overwrite=True) as tmp:
-        ds.to_netcdf(tmp, engine="h5netcdf")
+        write_netcdf(lay, results, tmp)
+    columns = [(k, v) for k, (v, _) in lay.fields.items()]
+    columns += [(k, results[k]) for k in ("outcome", *RESULT_VARIABLES)]
     with atomic_output_file(folder / CSV_NAME, overwrite=True) as tmp:
-        write_csv(ds, tmp)
+        write_table(tmp, lay.dims, [v for v, _ in lay.coords.values()] if lay.coords
+                    else [np.arange(lay.shape[0])], columns)
+
+
+def write_netcdf(lay: Layout, results: dict[str, np.ndarray], path: str | Path) -> None:
+    """Write the sweep's dataset as a netCDF-4 file with h5netcdf.
+
+    The file :func:`xarray.open_dataset` reads as the dataset of the store (the same
+    dimensions, coordinates, variables and attributes; floats with the conventional NaN
+    ``_FillValue``), written without xarray: its NetCDF writer imports dask and
+    ``distributed`` (a third of a second of a sweep's end).
+    """
+    import h5netcdf
+
+    with h5netcdf.File(str(path), "w") as f:
+        for dim, n in zip(lay.dims, lay.shape, strict=True):
+            f.dimensions[dim] = n
+        for name, (values, unit) in lay.coords.items():
+            var = f.create_variable(name, (name,), "f8", data=values, fillvalue=np.nan)
+            var.attrs["units"] = unit
+        for name, (values, unit) in lay.fields.items():
+            var = f.create_variable(name, lay.dims, "f8", data=values.reshape(lay.shape),
+                                    fillvalue=np.nan)
+            var.attrs["units"] = unit
+        var = f.create_variable("outcome", lay.dims, "i1",
+                                data=np.asarray(results["outcome"], dtype=np.int8))
+        for key, value in _outcome_attrs().items():
+            var.attrs[key] = value
+        for name, unit in RESULT_VARIABLES.items():
+            var = f.create_variable(name, lay.dims, "f8",
+                                    data=np.asarray(results[name], dtype=float),
+                                    fillvalue=np.nan)
+            var.attrs["units"] = unit
+        for key, value in lay.attrs.items():
+            f.attrs[key] = value
 
 
 _NAN_CELL = re.compile(r"(?<![^,\n])nan(?![^,\n])")
 
 
 def write_csv(ds, path: str | Path) -> None:
-    """Write the results as a table: a column per dimension then per variable, a row per
+    """Write the results of the dataset ``ds`` as a table (:func:`write_table`)."""
+    dims = ds["outcome"].dims
+    write_table(path, dims, [np.asarray(ds[d].values) for d in dims],
+                [(name, np.asarray(var.values)) for name, var in ds.data_vars.items()])
+
+
+def write_table(path: str | Path, dims: Sequence[str], coords: Sequence[np.ndarray],
+                columns: Sequence[tuple[str, np.ndarray]]) -> None:
+    """Write results as a table: a column per dimension then per variable, a row per
     case in the C order of the dimensions; floats to 12 digits, NaN as an empty cell.
 
     The table pandas writes for ``ds.to_dataframe().reset_index()`` with
     ``float_format="%.12g"``, written here with :func:`numpy.savetxt` (one format per row
     instead of one per value: a third of the time for a 20,000-case sweep).
+
+    Parameters
+    ----------
+    path : path
+        The CSV file.
+    dims : sequence of str
+        Dimension names.
+    coords : sequence of ndarray
+        Each dimension's coordinate values (a sample sweep: its case numbers).
+    columns : sequence of (str, ndarray)
+        Variable name and values over the dimensions.
     """
     import io
 
-    shape = ds["outcome"].shape
-    dims = ds["outcome"].dims
+    shape = tuple(len(c) for c in coords)
     index = np.indices(shape).reshape(len(shape), -1)
-    columns, formats = [], []
-    for j, dim in enumerate(dims):
-        coord = np.asarray(ds[dim].values)
-        columns.append(coord[index[j]])
+    values, formats = [], []
+    for j, coord in enumerate(coords):
+        values.append(coord[index[j]])
         formats.append("%d" if coord.dtype.kind in "iu" else "%.12g")
-    for var in ds.data_vars.values():
-        columns.append(np.asarray(var.values).ravel())
-        formats.append("%d" if var.dtype.kind in "iub" else "%.12g")
+    for _, column in columns:
+        values.append(np.asarray(column).ravel())
+        formats.append("%d" if column.dtype.kind in "iub" else "%.12g")
     body = io.StringIO()
-    np.savetxt(body, np.column_stack([c.astype(float) for c in columns]), fmt=formats,
+    np.savetxt(body, np.column_stack([c.astype(float) for c in values]), fmt=formats,
                delimiter=",")
-    header = ",".join([*dims, *ds.data_vars]) + "\n"
+    header = ",".join([*dims, *(name for name, _ in columns)]) + "\n"
     text = body.getvalue()
     # the cells of NaN (no value: never reached, not extracted) left empty
     text = _NAN_CELL.sub("", text)
