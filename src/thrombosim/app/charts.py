@@ -82,6 +82,15 @@ PLOT_HEIGHT = 330
 PINNED_DASH = [5, 3]
 
 
+@lru_cache(maxsize=1)
+def plotter_js() -> str:
+    """The source of the app's canvas plotter (``plot.js``, a module whose default export
+    draws one chart of :func:`line_plot` or :func:`stress_elongation_plot` data)."""
+    from pathlib import Path
+
+    return Path(__file__).with_name("plot.js").read_text(encoding="utf-8")
+
+
 @lru_cache(maxsize=64)
 def slice_colors(n: int) -> tuple[str, ...]:
     """A colour per slice: Tableau's ten categorical colours up to :data:`MANY_SLICES`,

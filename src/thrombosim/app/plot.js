@@ -12,7 +12,6 @@
 // legend (entries of name, color and dash).
 
 const MARGIN = { left: 64, right: 12, top: 30, bottom: 40 };
-const LEGEND_WIDTH = 120;
 const FONT = "12px 'Source Sans Pro', 'Source Sans 3', sans-serif";
 
 // About `count` round tick values covering [lo, hi] (steps of 1, 2, 2.5 or 5 times a power
@@ -80,7 +79,11 @@ function draw(box, canvas, data) {
   ctx.setTransform(ratio, 0, 0, ratio, 0, 0);
   ctx.clearRect(0, 0, width, height);
   const ink = getComputedStyle(box).color || "#31333f";
-  const legend = data.legend.length > 0 ? LEGEND_WIDTH : 0;
+  // the legend as wide as its longest entry (a line sample, a gap, the text), at most a
+  // third of the chart
+  ctx.font = FONT;
+  const longest = Math.max(0, ...data.legend.map((e) => ctx.measureText(e.name).width));
+  const legend = data.legend.length > 0 ? Math.min(longest + 36, width / 3) : 0;
   const left = MARGIN.left, top = MARGIN.top;
   const w = width - left - MARGIN.right - legend;
   const h = height - top - MARGIN.bottom;

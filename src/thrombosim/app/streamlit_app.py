@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import copy
 import time
-from pathlib import Path
 
 import pandas as pd
 import streamlit as st
@@ -339,8 +338,7 @@ def chart(where, spec) -> None:
 #: that it takes the page's font and colours)
 PLOTTER = components.component(
     "thrombosim_plot", html='<div class="thrombosim-plot" data-testid="thrombosimPlot"></div>',
-    js=(Path(C.__file__).with_name("plot.js")).read_text(encoding="utf-8"),
-    isolate_styles=False)
+    js=C.plotter_js(), isolate_styles=False)
 
 
 def plot(where, data: dict, key: str) -> None:
