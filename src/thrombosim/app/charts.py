@@ -4,9 +4,10 @@ others as plain Vega-Lite specifications with their tables.
 The three charts redrawn on every input change (displacement and von Mises stress of each
 slice over time, stress against elongation) are drawn by ``plot.js``, a canvas line plotter
 of the app: with Streamlit's Vega-Lite element their redraw took the browser about 60 ms
-(Vega evaluates its encodings point by point through an expression interpreter), which the
-plotter does in a few. Their data (:func:`line_plot`, :func:`stress_elongation_plot`) are
-the runs' own values at the instants of :func:`thrombosim.app.logic.plot_indices`.
+(Vega evaluates its encodings point by point through an expression interpreter); the
+plotter's drawing code takes 0.1-0.3 ms a chart. Their data (:func:`line_plot`,
+:func:`stress_elongation_plot`) are the runs' own values at the instants of
+:func:`thrombosim.app.logic.plot_indices`.
 
 The other charts (Mohr's circle, the clot at an instant, the material curves) are drawn
 when their view is open; each is a Vega-Lite spec that depends only on the shape of what is

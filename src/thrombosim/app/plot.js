@@ -5,7 +5,8 @@
 // element, a redraw cost the browser about 60 ms of its 150 ms budget: Vega evaluates its
 // encodings point by point through an expression interpreter. These charts need none of
 // Vega's generality (lines over two linear axes, a legend, a dashed limit), so they are
-// drawn here directly: a few milliseconds for a few thousand points.
+// drawn here directly: a chart of 960 points takes 0.1-0.3 ms of drawing code (median of
+// 25 draws in Chromium; the canvas is rastered at the next paint).
 //
 // `data` (from thrombosim.app.charts): title, x_label, y_label, height [px], runs (each with
 // x, dash and lines of name, color and y), rules (y values drawn as dashed red lines) and

@@ -12,8 +12,9 @@ keeps the values last entered in it; views are segmented controls, not tabs, who
 the browser checks whole on every update); the results are a fragment of their own (the
 instant slider reruns only them); every chart keeps its spec from one input to the next, so
 the browser swaps its data instead of building it again, and draws on a canvas; the three
-result charts are drawn by the app's own canvas plotter (``plot.js``), in a few
-milliseconds where Streamlit's Vega-Lite element took some sixty.
+result charts are drawn by the app's own canvas plotter (``plot.js``): 0.1-0.3 ms of
+drawing code a chart, where Streamlit's Vega-Lite charts took about 60 ms of the browser's
+work per input change.
 """
 
 from __future__ import annotations

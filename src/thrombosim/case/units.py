@@ -216,8 +216,7 @@ def user_units_by_key(si: dict) -> dict:
     for key, value in si.items():
         unit = _key_unit(key)
         if unit is not None and isinstance(value, float):
-            # to_unit of one float, written out: a sweep converts some 20 keys a case
-            value = float(value) / _unit_factor(unit)
+            value = float(to_unit(value, unit))
             if unit == "kPa":
                 value = round(value, 9)
         elif unit is not None and isinstance(value, list) and all(

@@ -176,10 +176,8 @@ class ChainModel:
         [N] (the force that starts it sliding, and the one that keeps it sliding)."""
         # :meth:`capacity` at u = 0: the tributary intervals at rest (spatial or not) and no
         # strain to relieve the press fit, so one overlap sum gives both (a sweep asks it
-        # of every case: a fifth of the cost of the general call)
-        overlap = (np.minimum(self.tributary_hi, self.contact_length)
-                   - np.maximum(self.tributary_lo, 0.0))
-        rest = float(np.sum(np.maximum(overlap, 0.0)))
+        # of every case: 8 us against 16 us for the two general calls)
+        rest = float(np.sum(self.contact_overlap(self.tributary_lo, self.tributary_hi)))
         return float(self.friction_static * rest), float(self.friction_kinetic * rest)
 
     @property
@@ -239,6 +237,11 @@ class ChainModel:
                                               self.area).sum(axis=-1)
         return total
 
+    def contact_overlap(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Length of each interval [lo, hi] inside the contact zone [0, L_c] [m] (0 when
+        outside), for distances from the distal face lo, hi [m]."""
+        return np.maximum(np.minimum(hi, self.contact_length) - np.maximum(lo, 0.0), 0.0)
+
     def capacity(self, u: np.ndarray, static: bool = True) -> np.ndarray:
         """Friction capacity of each face at displacements u [N].
 
@@ -267,7 +270,7 @@ class ChainModel:
         else:
             lo = self.tributary_lo + u
             hi = self.tributary_hi + u
-        overlap = np.clip(np.minimum(hi, self.contact_length) - np.maximum(lo, 0.0), 0.0, None)
+        overlap = self.contact_overlap(lo, hi)
         q = self.friction_static if static else self.friction_kinetic
         if self.relief > 0.0:
             return q * self.relief_factor(u) * overlap

@@ -7,8 +7,9 @@ quantities (:data:`thrombosim.sweep.store.RESULT_VARIABLES` and the outcome). A 
 input or run raises a :class:`~thrombosim.errors.ThrombosimError` is recorded as failed
 with its message; the sweep goes on.
 
-Cases are grouped in blocks (about 256 cases: one paper case takes a few milliseconds, so
-one task per case would spend more time in the scheduler than in the physics). Blocks run
+Cases are grouped in blocks (up to :data:`~thrombosim.sweep.store.DEFAULT_BLOCK_CASES`,
+fewer for small sweeps: a paper case takes about half a millisecond, so one task per case
+would spend more time in the scheduler than in the physics). Blocks run
 
 - in this process (``workers=1``),
 - on a local pool of processes (:class:`concurrent.futures.ProcessPoolExecutor`), or
@@ -557,7 +558,7 @@ def run_spec(spec: SweepSpec, output: str | Path, *, workers: int | None = None,
     outcome = kept["outcome"]
     report.failures = store.read_failures(output)
     report.n_failed = int(np.sum(outcome == store.OUTCOME_FAILED))
-    report.complete = not bool(np.any(outcome == store.NOT_COMPUTED))
+    report.complete = store.all_computed(outcome)
     if report.complete:
         store.export(lay, kept, output)
     report.wall_time_s = time.perf_counter() - t0

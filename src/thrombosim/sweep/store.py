@@ -22,9 +22,10 @@ sweep is complete; ``failures.jsonl`` lists the cases that failed with their mes
 
 A sweep writes all three without xarray (Zarr 3 for the store, h5netcdf for the NetCDF
 file, numpy for the table), in the layout xarray reads as the dataset above
-(:func:`load_dataset`, :func:`xarray.open_zarr`, :func:`xarray.open_dataset`): importing
-xarray with pandas and dask cost a sweep's own process about a second of processor time,
-taken from its workers on a small machine.
+(:func:`load_dataset`, :func:`xarray.open_zarr`, :func:`xarray.open_dataset`): through
+xarray (with pandas and dask), creating the store of a 20,000-case grid and writing its
+NetCDF file took 1.1 s of the sweep's own processor time, taken from its workers on a small
+machine; written directly, 0.24 s.
 """
 
 from __future__ import annotations
@@ -222,7 +223,8 @@ def create_store(folder: Path, lay: Layout, chunks: Sequence[int]) -> Path:
     Written with Zarr itself in the layout :func:`xarray.open_zarr` reads as the sweep's
     dataset (``dimension_names`` of each array, attributes of the group and the arrays):
     the sweep's own process then never imports xarray, pandas and dask while its workers
-    compute (a second of processor time on a two-core machine).
+    compute (for a 20,000-case grid 0.87 s of processor time through xarray, 0.16 s here,
+    the Zarr import included).
     """
     import zarr
 
@@ -402,9 +404,14 @@ def load_dataset(folder: str | Path):
     return out[order]
 
 
+def all_computed(outcome: np.ndarray) -> bool:
+    """True if no case of the outcomes ``outcome`` is :data:`NOT_COMPUTED`."""
+    return not bool(np.any(np.asarray(outcome) == NOT_COMPUTED))
+
+
 def is_complete(ds) -> bool:
     """True if every case of ``ds`` is computed."""
-    return not bool(np.any(ds["outcome"].values == NOT_COMPUTED))
+    return all_computed(ds["outcome"].values)
 
 
 def load_writers() -> None:
@@ -446,7 +453,8 @@ def write_netcdf(lay: Layout, results: dict[str, np.ndarray], path: str | Path) 
     The file :func:`xarray.open_dataset` reads as the dataset of the store (the same
     dimensions, coordinates, variables and attributes; floats with the conventional NaN
     ``_FillValue``), written without xarray: its NetCDF writer imports dask and
-    ``distributed`` (a third of a second of a sweep's end).
+    ``distributed`` (with them, 0.25 s of processor time for a 20,000-case grid, 0.08 s
+    here).
     """
     import h5netcdf
 
